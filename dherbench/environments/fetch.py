@@ -1,0 +1,304 @@
+"""Dy-Reaching, Dy-Circling and Dy-Pushing: Fetch tasks whose goal moves.
+
+They subclass gymnasium-robotics' MuJoCo Fetch reach and push environments
+and change only what the paper changes: the goal moves by a law every step,
+the tolerance is 1 cm, and the reward is one of the paper's three.
+
+Step order follows the companion code: if the goal has not been reached (or
+``freeze_on_success`` is off) it moves by its law, then the parent applies the
+action, steps the physics and observes, so observation and reward see the new
+goal (the paper's r(s_t, a_t, g_{t+1})). With ``freeze_on_success`` (the
+companion code's behaviour, not mentioned in the paper) a caught goal stays
+where it was caught.
+
+Every goal path is sampled so that it stays inside a region the gripper (or,
+for pushing, the object on the table) can reach for the whole horizon; a
+velocity whose path cannot fit raises a ValueError naming the largest one
+that does. The regions were measured on gymnasium-robotics 1.4.2 / MuJoCo
+3.11 by driving the gripper to grid points (tests/test_fetch_tasks.py keeps
+that measurement honest).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+
+import numpy as np
+from gymnasium.utils.ezpickle import EzPickle
+
+# gymnasium-robotics prints a notice about its Adroit tasks on import; it has
+# nothing to do with ours and would precede every command's output.
+with contextlib.redirect_stderr(io.StringIO()):
+    import gymnasium_robotics  # noqa: F401
+from gymnasium_robotics.envs.fetch.push import MujocoFetchPushEnv
+from gymnasium_robotics.envs.fetch.reach import MujocoFetchReachEnv
+
+from .laws import CircleLaw, LineLaw
+from .rewards import check_positive, check_reward_type, goal_distance, is_success, reward_from_distance
+
+HORIZON = 50  # paper and companion code: T = 50
+
+# Boxes (low, high) that every goal position must stay in, measured (see module docstring).
+# Reach: the gripper gets within eps of this box's corners at the goal height.
+# Below x ~0.95 m it hits its own body; at the y extremes it reaches x ~1.5 m only.
+REACH_REGION = (np.array([1.05, 0.25, 0.40]), np.array([1.50, 1.25, 0.90]))
+# Push: the table top (x 1.05..1.55, y 0.40..1.10) less the object's half size (2.5 cm).
+TABLE_REGION = (np.array([1.075, 0.425, 0.0]), np.array([1.525, 1.075, 1.0]))
+
+
+def _check_direction(direction) -> tuple[float, float, float]:
+    d = np.asarray(direction, dtype=np.float64)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or not np.any(d):
+        raise ValueError(f"direction must be a finite non-zero 3-vector, got {direction!r}")
+    return tuple(float(x) for x in d)
+
+
+def fit_line_start(rng, anchor, jitter, direction, travel, region) -> np.ndarray:
+    """Start of a straight path of length ``travel`` whose every point lies in ``region``.
+
+    The path's midpoint is the anchor plus uniform jitter, restricted to the
+    midpoints for which the path fits, so short paths get the companion code's
+    full jitter and long ones are centred where they fit.
+    """
+    d = np.asarray(direction) / np.linalg.norm(direction)
+    half = np.abs(d) * travel / 2
+    low = np.maximum(anchor - jitter, region[0] + half)
+    high = np.minimum(anchor + jitter, region[1] - half)
+    if np.any(low > high + 1e-12):
+        raise ValueError("goal path does not fit the workspace")
+    mid = rng.uniform(low, np.maximum(low, high))
+    return mid - d * travel / 2
+
+
+def max_line_velocity(direction, region, horizon=HORIZON) -> float:
+    """Largest speed whose path of ``horizon`` steps still fits ``region`` (no jitter)."""
+    d = np.abs(np.asarray(direction) / np.linalg.norm(direction))
+    moving = d > 0
+    return float(((region[1] - region[0])[moving] / d[moving]).min() / horizon)
+
+
+class DynamicGoalMixin:
+    """What the three Fetch tasks share: the moving goal, the paper's rewards, success.
+
+    Subclasses provide ``_new_law()`` (this episode's law) and ``_start_goal()``.
+    """
+
+    terminates_on_success = False  # Fetch episodes run to the horizon
+
+    def _init_dynamic(self, velocity, reward_type, distance_threshold, freeze_on_success, horizon):
+        self.velocity = check_positive("velocity", velocity)
+        self.reward_type = check_reward_type(reward_type)
+        self.distance_threshold = check_positive("distance_threshold", distance_threshold, allow_zero=True)
+        self.freeze_on_success = bool(freeze_on_success)
+        if int(horizon) != horizon or horizon < 1:
+            raise ValueError(f"horizon must be an integer >= 1, got {horizon}")
+        self.horizon = int(horizon)
+        self._law = None
+        self._reached = False
+
+    @property
+    def goal_law(self):
+        return self._law
+
+    # GoalEnv API -----------------------------------------------------------------
+    def compute_reward(self, achieved_goal, goal, info):
+        d = goal_distance(achieved_goal, goal)
+        return reward_from_distance(d, self.distance_threshold, self.reward_type)
+
+    def _is_success(self, achieved_goal, desired_goal):
+        return is_success(goal_distance(achieved_goal, desired_goal), self.distance_threshold).astype(np.float32)
+
+    # the moving goal ------------------------------------------------------------
+    def _sample_goal(self):
+        self._law = self._new_law()
+        self._reached = False
+        return self._start_goal()
+
+    def step(self, action):
+        if not (self.freeze_on_success and self._reached):
+            self.goal = self._law.forward(self.goal, 1)
+        obs, reward, terminated, truncated, info = super().step(action)
+        self._reached = self._reached or bool(info["is_success"])
+        info["goal_law"] = self._law
+        return obs, reward, terminated, truncated, info
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        info["goal_law"] = self._law
+        return obs, info
+
+    def _line_start(self, anchor, jitter, region):
+        travel = self.velocity * self.horizon
+        try:
+            return fit_line_start(self.np_random, anchor, jitter, self.direction, travel, region)
+        except ValueError:
+            vmax = max_line_velocity(self.direction, region, self.horizon)
+            raise ValueError(
+                f"{type(self).__name__}: velocity {self.velocity} moves the goal {travel:.3f} m in "
+                f"{self.horizon} steps along {self.direction}, beyond the reachable workspace; "
+                f"valid range (0, {vmax:.4f}]"
+            ) from None
+
+
+class DyReachingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
+    """Reach a goal that moves on a straight line at constant speed.
+
+    Defaults: velocity 0.011 m/step (paper and training script); tolerance 0.01 m
+    (paper and code); start = initial gripper position + U(-0.1, 0.1) in x and y,
+    at the gripper's height (companion code). Direction: the companion code moves
+    along +x, but a 0.8 m path (0.016 x 50) does not fit the arm's x reach
+    (about 1.05..1.5 m over the y range, measured: REACH_REGION); along +y it
+    fits for the whole sweep, so +y is our default and ``direction=(1, 0, 0)``
+    is the companion code's (valid up to 0.009 m/step).
+    """
+
+    def __init__(
+        self,
+        velocity: float = 0.011,
+        reward_type: str = "sparse",
+        distance_threshold: float = 0.01,
+        freeze_on_success: bool = True,
+        direction=(0.0, 1.0, 0.0),
+        start_jitter: float = 0.10,
+        horizon: int = HORIZON,
+        **kwargs,
+    ):
+        self._init_dynamic(velocity, reward_type, distance_threshold, freeze_on_success, horizon)
+        self.direction = _check_direction(direction)
+        self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
+        MujocoFetchReachEnv.__init__(self, reward_type="sparse", **kwargs)
+        self.reward_type = check_reward_type(reward_type)  # the parent reset it
+        self.distance_threshold = distance_threshold
+        EzPickle.__init__(
+            self, velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter, horizon, **kwargs
+        )
+        self._line_start(self.initial_gripper_xpos[:3], self._jitter_vector(), REACH_REGION)  # fail early
+
+    def _jitter_vector(self):
+        return np.array([self.start_jitter, self.start_jitter, 0.0])
+
+    def _new_law(self):
+        return LineLaw(self.direction, self.velocity)
+
+    def _start_goal(self):
+        return self._line_start(self.initial_gripper_xpos[:3].copy(), self._jitter_vector(), REACH_REGION)
+
+
+class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
+    """Reach a goal that moves on a horizontal circle.
+
+    Defaults: radius 0.1 m and centre jitter +/- 0.05 m (companion code), centred
+    on the initial gripper position, start angle uniform in [0, 2 pi).
+    ``speed_unit="arc"`` (ours, default): ``velocity`` is metres of arc per step,
+    so a velocity sweep means the same on every task. ``speed_unit="angle"``
+    (companion code): the angle advances by ``velocity`` radians per step, which
+    at 0.011 is only 1.1 mm of arc per step, ten times slower than Dy-Reaching.
+    """
+
+    SPEED_UNITS = ("arc", "angle")
+
+    def __init__(
+        self,
+        velocity: float = 0.011,
+        reward_type: str = "sparse",
+        distance_threshold: float = 0.01,
+        freeze_on_success: bool = True,
+        radius: float = 0.10,
+        center_jitter: float = 0.05,
+        speed_unit: str = "arc",
+        horizon: int = HORIZON,
+        **kwargs,
+    ):
+        self._init_dynamic(velocity, reward_type, distance_threshold, freeze_on_success, horizon)
+        self.radius = check_positive("radius", radius)
+        self.center_jitter = check_positive("center_jitter", center_jitter, allow_zero=True)
+        if speed_unit not in self.SPEED_UNITS:
+            raise ValueError(f"unknown speed_unit {speed_unit!r}; choose one of {', '.join(self.SPEED_UNITS)}")
+        self.speed_unit = speed_unit
+        MujocoFetchReachEnv.__init__(self, reward_type="sparse", **kwargs)
+        self.reward_type = check_reward_type(reward_type)
+        self.distance_threshold = distance_threshold
+        EzPickle.__init__(
+            self, velocity, reward_type, distance_threshold, freeze_on_success, radius, center_jitter, speed_unit,
+            horizon, **kwargs,
+        )
+        reach = self.radius + self.center_jitter
+        anchor = self.initial_gripper_xpos[:2]
+        if np.any(anchor - reach < REACH_REGION[0][:2]) or np.any(anchor + reach > REACH_REGION[1][:2]):
+            raise ValueError(
+                f"radius + center_jitter = {reach:.3f} m leaves the reachable workspace; valid range (0, 0.30]"
+            )
+
+    @property
+    def angular_speed(self) -> float:
+        return self.velocity / self.radius if self.speed_unit == "arc" else self.velocity
+
+    def _new_law(self):
+        center = self.initial_gripper_xpos[:2] + self.np_random.uniform(-self.center_jitter, self.center_jitter, 2)
+        self._phase = self.np_random.uniform(0.0, 2 * math.pi)
+        return CircleLaw((float(center[0]), float(center[1])), self.angular_speed)
+
+    def _start_goal(self):
+        cx, cy = self._law.center
+        z = self.initial_gripper_xpos[2]
+        return np.array([cx + self.radius * math.cos(self._phase), cy + self.radius * math.sin(self._phase), z])
+
+
+class DyPushingEnv(DynamicGoalMixin, MujocoFetchPushEnv):
+    """Push a box to a goal that slides across the table.
+
+    Defaults (companion code): gripper blocked; object at initial gripper xy +
+    (0.1, U(-0.15, 0.15)); goal at initial gripper position + U(-0.15, 0.15) in
+    x and y on the table surface, moving along +y. Velocity 0.011 m/step (the
+    paper's value for the robotic tasks; the companion class default was 0.005).
+    The table is 0.70 m deep in y, so the path fits up to 0.013 m/step; 0.016
+    raises.
+    """
+
+    def __init__(
+        self,
+        velocity: float = 0.011,
+        reward_type: str = "sparse",
+        distance_threshold: float = 0.01,
+        freeze_on_success: bool = True,
+        direction=(0.0, 1.0, 0.0),
+        start_jitter: float = 0.15,
+        horizon: int = HORIZON,
+        **kwargs,
+    ):
+        self._init_dynamic(velocity, reward_type, distance_threshold, freeze_on_success, horizon)
+        self.direction = _check_direction(direction)
+        self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
+        MujocoFetchPushEnv.__init__(self, reward_type="sparse", **kwargs)
+        self.reward_type = check_reward_type(reward_type)
+        self.distance_threshold = distance_threshold
+        EzPickle.__init__(
+            self, velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter, horizon, **kwargs
+        )
+        self._line_start(self._anchor(), self._jitter_vector(), TABLE_REGION)  # fail early
+
+    def _anchor(self):
+        anchor = self.initial_gripper_xpos[:3].copy()
+        anchor[2] = self.height_offset
+        return anchor
+
+    def _jitter_vector(self):
+        return np.array([self.start_jitter, self.start_jitter, 0.0])
+
+    def _new_law(self):
+        return LineLaw(self.direction, self.velocity)
+
+    def _start_goal(self):
+        return self._line_start(self._anchor(), self._jitter_vector(), TABLE_REGION)
+
+    def _reset_sim(self):
+        """The companion code's object start: 0.1 m ahead of the gripper, y jittered."""
+        super()._reset_sim()
+        object_xy = self.initial_gripper_xpos[:2] + np.array([0.1, self.np_random.uniform(-0.15, 0.15)])
+        object_qpos = self._utils.get_joint_qpos(self.model, self.data, "object0:joint")
+        object_qpos[:2] = object_xy
+        self._utils.set_joint_qpos(self.model, self.data, "object0:joint", object_qpos)
+        self._mujoco.mj_forward(self.model, self.data)
+        return True
