@@ -1,0 +1,160 @@
+"""DHER (paper, Algorithm 1): assemble successes from two failed episodes.
+
+When an achieved goal of failed episode i at step p meets a desired goal of
+failed episode j at step q (within the success tolerance), the stretch of
+episode i that led there, read with episode j's goal trajectory, is an
+experience of *catching a moving goal*, which no single failed episode holds.
+
+``DHERReplayBuffer`` owns storage and sampling; the geometry lives in
+``dher_search.MatchIndex``, updated when an episode ends and when the circular
+buffer overwrites one. Sampling follows the companion code (REFERENCE.md):
+
+- a share ``future_p * (1 - recent success rate)`` of each batch is assembled,
+  the rest are plain stored transitions (no HER relabelling alongside);
+- for a match (i, p, j, q), a back-off s is uniform in {0, ..., min(p, q)};
+  the transition is episode i's at step p - s, its goal episode j's desired
+  goal at q - s and its next goal episode j's at q - s + 1; the reward is
+  recomputed with the task's ``compute_reward``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+
+from .dher_search import MatchIndex
+from .relabel import relabelled_dones, task_rewards, to_samples
+
+
+class DHERReplayBuffer(HerReplayBuffer):
+    """Replay buffer with DHER's experience assembly, for any SB3 off-policy algorithm.
+
+    :param distance_threshold: the task's success tolerance (0 on a grid).
+    :param future_p: the companion code's assembled share before the success discount.
+    :param success_window: episodes over which the recent success rate is taken.
+    :param max_matches: bound on stored matches (a uniform sample is kept past it).
+    :param terminal_on_success: mark an assembled success as terminal (tasks whose
+        episodes end on success, e.g. Dy-Snake).
+    """
+
+    def __init__(
+        self,
+        *args,
+        distance_threshold: float = 0.01,
+        future_p: float = 0.8,
+        success_window: int = 100,
+        max_matches: int = 1_000_000,
+        terminal_on_success: bool = False,
+        index_seed: int = 0,
+        **kwargs,
+    ):
+        kwargs.setdefault("n_sampled_goal", 4)  # unused: DHER replaces HER's sampling
+        super().__init__(*args, **kwargs)
+        if not 0.0 <= future_p <= 1.0:
+            raise ValueError(f"future_p must be in [0, 1], got {future_p}")
+        self.future_p = float(future_p)
+        self.terminal_on_success = bool(terminal_on_success)
+        goal_dim = self.obs_shape["desired_goal"][0]
+        self.index = MatchIndex(goal_dim, distance_threshold, max_matches=max_matches, seed=index_seed)
+        self.recent_success = deque(maxlen=int(success_window))
+        # episode bookkeeping: which episode id each stored transition belongs to
+        self.slot_episode = np.full((self.buffer_size, self.n_envs), -1, dtype=np.int64)
+        self.episodes: dict[int, tuple[int, int, int]] = {}  # id -> (start, env, length)
+        self._current_id = np.arange(self.n_envs, dtype=np.int64)
+        self._next_id = self.n_envs
+        self._current_success = np.zeros(self.n_envs, dtype=bool)
+        self.assembled_drawn = 0
+        self.samples_drawn = 0
+
+    # storage -----------------------------------------------------------------
+    def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
+        for env_idx in range(self.n_envs):
+            old = int(self.slot_episode[self.pos, env_idx])
+            if old >= 0 and old in self.episodes:  # the circular buffer is overwriting it
+                del self.episodes[old]
+                self.index.remove_episode(old)
+            self.slot_episode[self.pos, env_idx] = self._current_id[env_idx]
+            self._current_success[env_idx] |= bool(infos[env_idx].get("is_success", False))
+        start = self._current_ep_start.copy()
+        super().add(obs, next_obs, action, reward, done, infos)
+        for env_idx in np.flatnonzero(done):
+            self._end_episode(int(env_idx), int(start[env_idx]))
+
+    def _end_episode(self, env_idx: int, start: int) -> None:
+        length = int(self.ep_length[start, env_idx])
+        episode_id = int(self._current_id[env_idx])
+        positions = (start + np.arange(length)) % self.buffer_size
+        success = bool(self._current_success[env_idx])
+        self.episodes[episode_id] = (start, env_idx, length)
+        self.index.add_episode(
+            episode_id,
+            self.next_observations["achieved_goal"][positions, env_idx],
+            self.next_observations["desired_goal"][positions, env_idx],
+            failed=not success,
+        )
+        self.recent_success.append(success)
+        self._current_id[env_idx] = self._next_id
+        self._next_id += 1
+        self._current_success[env_idx] = False
+
+    @property
+    def recent_success_rate(self) -> float:
+        return float(np.mean(self.recent_success)) if self.recent_success else 0.0
+
+    def pop_assembled_fraction(self) -> float:
+        """Share of the transitions sampled since the last call that were assembled."""
+        fraction = self.assembled_drawn / self.samples_drawn if self.samples_drawn else 0.0
+        self.assembled_drawn = self.samples_drawn = 0
+        return fraction
+
+    # sampling ----------------------------------------------------------------
+    def sample(self, batch_size: int, env=None) -> DictReplayBufferSamples:
+        matches = self.index.matches
+        n_assembled = int(self.future_p * (1.0 - self.recent_success_rate) * batch_size) if len(matches) else 0
+        self.samples_drawn += batch_size
+        self.assembled_drawn += n_assembled
+        valid = np.flatnonzero(self.ep_length > 0)
+        if len(valid) == 0:
+            raise RuntimeError("Unable to sample before the end of the first episode")
+        chosen = np.random.choice(valid, size=batch_size - n_assembled, replace=True)
+        real = self._get_real_samples(*np.unravel_index(chosen, self.ep_length.shape), env)
+        if n_assembled == 0:
+            return real
+        assembled = self._get_assembled_samples(matches[np.random.randint(len(matches), size=n_assembled)], env)
+        return DictReplayBufferSamples(
+            observations={k: th.cat((v, assembled.observations[k])) for k, v in real.observations.items()},
+            actions=th.cat((real.actions, assembled.actions)),
+            next_observations={k: th.cat((v, assembled.next_observations[k]))
+                               for k, v in real.next_observations.items()},
+            dones=th.cat((real.dones, assembled.dones)),
+            rewards=th.cat((real.rewards, assembled.rewards)),
+        )
+
+    def assemble(self, rows: np.ndarray):
+        """Raw (unnormalised) assembled transitions for match rows (i, p, j, q).
+
+        Returns (obs, next_obs, actions, rewards, dones) as numpy arrays.
+        """
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+        ep_i = np.array([self.episodes[int(e)] for e in rows[:, 0]], dtype=np.int64).reshape(-1, 3)
+        ep_j = np.array([self.episodes[int(e)] for e in rows[:, 2]], dtype=np.int64).reshape(-1, 3)
+        p, q = rows[:, 1], rows[:, 3]
+        s = np.random.randint(0, np.minimum(p, q) + 1)
+        pos_i, env_i = (ep_i[:, 0] + p - s) % self.buffer_size, ep_i[:, 1]
+        pos_j, env_j = (ep_j[:, 0] + q - s) % self.buffer_size, ep_j[:, 1]
+        obs = {k: v[pos_i, env_i].copy() for k, v in self.observations.items()}
+        next_obs = {k: v[pos_i, env_i].copy() for k, v in self.next_observations.items()}
+        obs["desired_goal"] = self.observations["desired_goal"][pos_j, env_j].copy()  # episode j at q - s
+        next_obs["desired_goal"] = self.next_observations["desired_goal"][pos_j, env_j].copy()  # q - s + 1
+        rewards = task_rewards(self, next_obs)
+        dones = self.dones[pos_i, env_i] * (1 - self.timeouts[pos_i, env_i])
+        dones = relabelled_dones(dones, rewards, self.terminal_on_success)
+        return obs, next_obs, self.actions[pos_i, env_i], rewards, dones
+
+    def _get_assembled_samples(self, rows: np.ndarray, env=None) -> DictReplayBufferSamples:
+        return to_samples(self, *self.assemble(rows), env=env)

@@ -1,0 +1,73 @@
+"""One run end to end: every method on every task, metrics schema, determinism, CLI errors."""
+
+import json
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from dherbench.baselines.methods import METHODS
+from dherbench.cli import app
+from dherbench.environments import TASKS
+from dherbench.experiment.config import RunConfig
+from dherbench.experiment.train import train
+
+COLUMNS = [
+    "run_id", "task", "method", "algo", "velocity", "seed", "epoch", "episodes", "env_steps", "updates",
+    "test_success_rate", "train_success_rate", "test_final_distance", "critic_loss", "actor_loss", "q_mean",
+    "dher_matches", "dher_assembled_fraction", "wall_s",
+]
+
+
+def _tiny(task, method, seed=0, epochs=1):
+    # Dy-Snake: let DQN start learning inside the tiny schedule
+    hp = (("learning_starts", 60),) if task == "dy-snake" else ()
+    return RunConfig(task, method, seed=seed, epochs=epochs, episodes_per_epoch=4 if task == "dy-snake" else 2, test_episodes=2,
+                     hyperparameters=hp)
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_method_runs_on_every_task(task, method, tmp_path):
+    config = _tiny(task, method)
+    rows = train(config, out=tmp_path)
+    frame = pd.read_parquet(tmp_path / "runs" / config.run_id / "metrics.parquet")
+    assert list(frame["epoch"]) == [0] and set(COLUMNS) <= set(frame.columns)
+    assert rows[0]["updates"] > 0 and frame["env_steps"].iloc[0] > 0
+    saved = json.loads((tmp_path / "runs" / config.run_id / "config.json").read_text())
+    assert saved["run_id"] == config.run_id and saved["algo"] == ("dqn" if task == "dy-snake" else "ddpg")
+
+
+@pytest.mark.parametrize("task, method", [("dy-reaching", "dher"), ("dy-snake", "dher"), ("dy-circling", "herplus")])
+def test_same_seed_same_metrics(task, method, tmp_path):
+    timing = {"wall_s", "train_s"}
+    a = [{k: v for k, v in r.items() if k not in timing} for r in train(_tiny(task, method, epochs=2), tmp_path / "a")]
+    b = [{k: v for k, v in r.items() if k not in timing} for r in train(_tiny(task, method, epochs=2), tmp_path / "b")]
+    assert pd.DataFrame(a).equals(pd.DataFrame(b))
+    c = train(_tiny(task, method, seed=1, epochs=2), tmp_path / "c")
+    assert [r["q_mean"] for r in c] != [r["q_mean"] for r in a]
+
+
+def test_run_id_ignores_spelled_out_defaults():
+    assert RunConfig("dy-reaching", "her").run_id == RunConfig("dy-reaching", "her", velocity=0.011, epochs=50,
+                                                                algo="ddpg").run_id
+    assert RunConfig("dy-reaching", "her").run_id != RunConfig("dy-reaching", "her", seed=1).run_id
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--task", "dy-walking"], "unknown task 'dy-walking'; choose one of dy-reaching"),
+        (["--method", "ppo"], "unknown method 'ppo'; choose one of plain, her, dense, dense2, herplus, dher"),
+        (["--velocity", "nan"], "velocity must be a finite number > 0"),
+        (["--velocity", "0"], "velocity must be a finite number > 0"),
+        (["--task", "dy-pushing", "--velocity", "0.016"], r"valid range (0, 0.0130]"),
+        (["--algo", "dqn"], "does not fit dy-reaching's continuous actions"),
+        (["--epochs", "0"], "epochs must be an integer >= 1"),
+    ],
+)
+def test_cli_train_rejects_bad_input_in_one_line(args, message, tmp_path):
+    result = CliRunner().invoke(app, ["train", *args, "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not (tmp_path / "runs").exists()
