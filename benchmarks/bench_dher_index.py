@@ -126,6 +126,7 @@ def main():
     probes = [p for p in probes if failed[p]] or [n_max]
     print(f"{n_max} episodes, T={T}, {DIM}-d goals, eps={EPS}: {failed[:n_max].mean():.1%} failed", flush=True)
 
+    rounded_batch(achieved[:3], desired[:3], failed[:3])  # warm up before timing
     index = MatchIndex(DIM, EPS)  # default bound: 1e6 stored matches
     rounded = RoundedHash()
     results = []
@@ -134,6 +135,8 @@ def main():
         timed_from = n - min(TIMED_INSERTS, n - stored)
         t_index = t_round = 0.0
         for e in range(stored, n):
+            if e == timed_from:
+                found0, examined0 = index.total_found, index.candidates_examined
             t0 = time.perf_counter()
             index.add_episode(e, achieved[e], desired[e], failed[e])
             t1 = time.perf_counter()
@@ -186,28 +189,34 @@ def main():
                 missed=len(true) - correct,
                 missed_border=int((~same_cell).sum()),
                 wrong=len(found) - correct,
-                examined=index.candidates_examined,
+                new_per_add=(index.total_found - found0) / timed,
+                examined_per_add=(index.candidates_examined - examined0) / timed,
             )
         )
         print(f"  N={n}: done ({time.perf_counter() - t_start:.0f} s)", flush=True)
 
     print()
-    print("cost per episode, ms (index add = mean of the last inserts before N; find/rounded batch = total / N)")
+    print("cost per episode in ms: 'add' = one more episode at N stored (mean of the last inserts);")
+    print("'batch' = search over all N episodes / N. new/add, cand/add: matches and distance evaluations per add")
     head = (
-        f"{'N':>6} {'true matches':>13} {'stored':>8} | {'index add':>9} {'find batch':>10} "
-        f"{'brute add':>9} {'brute batch':>11} | {'round add':>9} {'round batch':>11}"
+        f"{'N':>6} {'true matches':>13} {'stored':>8} {'new/add':>8} {'cand/add':>8} | {'index add':>9} "
+        f"{'find batch':>10} {'brute add':>9} {'brute batch':>11} | {'round add':>9} {'round batch':>11}"
     )
     print(head)
     print("-" * len(head))
     for r in results:
         bb = "-" if r["brute_batch_ms"] is None else f"{r['brute_batch_ms']:.2f}"
         print(
-            f"{r['n']:>6} {r['true']:>13,} {r['stored']:>8,} | {r['index_ms']:>9.2f} {r['find_ms']:>10.2f} "
+            f"{r['n']:>6} {r['true']:>13,} {r['stored']:>8,} {r['new_per_add']:>8.0f} {r['examined_per_add']:>8.0f} | "
+            f"{r['index_ms']:>9.2f} {r['find_ms']:>10.2f} "
             f"{r['brute_ms']:>9.1f} {bb:>11} | {r['round_ms']:>9.3f} {r['round_batch_ms']:>11.3f}"
         )
     print()
     print("rounded-key hashing (companion code) vs the exact matches")
-    head = f"{'N':>6} {'true matches':>13} {'rounded found':>13} {'missed':>13} {'(border)':>12} {'(last writer)':>13} {'wrongly acc.':>12}"
+    head = (
+        f"{'N':>6} {'true matches':>13} {'rounded found':>13} {'missed':>13} {'(border)':>12} "
+        f"{'(last writer)':>13} {'wrongly acc.':>12}"
+    )
     print(head)
     print("-" * len(head))
     for r in results:

@@ -277,6 +277,9 @@ def test_index_validation():
             index.add_episode(failed=True, **bad)
     assert list(index._episodes) == [0] and len(index._achieved.buckets) == 1  # rejected calls change nothing
     assert index.remove_episode(12345) == 0  # unknown id: no-op
+    assert index.add_episode(7, np.zeros((0, 2)), np.zeros((0, 2)), True) == 0  # an empty episode
+    assert index.add_episode(8, goals, goals + 0.05, True) == 18  # 3 x 3 rows each way with episode 0
+    assert index.remove_episode(7) == 0 and index.remove_episode(8) == 18 and len(index) == 0
 
 
 # -- MatchIndex -------------------------------------------------------------------

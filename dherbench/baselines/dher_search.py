@@ -57,6 +57,14 @@ def _check_eps(eps) -> float:
         raise ValueError(f"eps must be a finite number >= 0, got {eps!r}") from None
 
 
+def _sorted_unique(values: np.ndarray) -> np.ndarray:
+    """np.unique for 1-d ints by sorting (numpy 2's hash-based unique is slower here)."""
+    values = np.sort(values)
+    if len(values) > 1:
+        values = values[np.concatenate([[True], values[1:] != values[:-1]])]
+    return values
+
+
 def _sort_unique(rows: np.ndarray) -> np.ndarray:
     """Rows sorted lexicographically with duplicates removed."""
     if len(rows) == 0:
@@ -90,7 +98,9 @@ def find_matches(achieved, desired, failed, eps) -> np.ndarray:
     if desired.shape != achieved.shape:
         raise ValueError(f"desired must have the shape of achieved {achieved.shape}, got {desired.shape}")
     if failed.dtype != np.bool_ or failed.shape != achieved.shape[:1]:
-        raise ValueError(f"failed must be a bool array of shape {achieved.shape[:1]}, got {failed.dtype} {failed.shape}")
+        raise ValueError(
+            f"failed must be a bool array of shape {achieved.shape[:1]}, got {failed.dtype} {failed.shape}"
+        )
     n_episodes, steps, dim = achieved.shape
     if n_episodes == 0 or steps == 0:
         return _EMPTY_ROWS.copy()
@@ -112,6 +122,12 @@ def find_matches(achieved, desired, failed, eps) -> np.ndarray:
     a, d = a[other], d[other]
     hit = is_success(goal_distance(ach[a], des[d]), eps)
     a, d = a[hit], d[hit]
+    if len(ach) * len(des) < 2**63:
+        # Flat indices grow with (i, p) and (j, q), so sorting one int64 code
+        # per pair gives lexicographic row order, much faster than a 4-key lexsort.
+        code = _sorted_unique(a * len(des) + d)
+        a, d = np.divmod(code, len(des))
+        return np.stack([episodes[a // steps], a % steps, episodes[d // steps], d % steps], axis=1)
     rows = np.stack([episodes[a // steps], a % steps, episodes[d // steps], d % steps], axis=1)
     return _sort_unique(rows)
 
@@ -210,7 +226,7 @@ class _PointHash:
         if not hit.any():
             return _EMPTY_INT, _EMPTY_INT
         # Each (query, bucket) once, even if two of its neighbour cells share a key.
-        visit = np.unique(owner[hit] * len(cells) + which[hit])
+        visit = _sorted_unique(owner[hit] * len(cells) + which[hit])
         owner, which = visit // len(cells), visit % len(cells)
         flat = np.fromiter(itertools.chain.from_iterable(bucket_list), dtype=np.int64, count=int(sizes.sum()))
         starts = np.cumsum(sizes) - sizes
@@ -254,10 +270,10 @@ class MatchIndex:
     max_matches - max_matches // 64, so the O(max_matches) partition this takes
     runs once per ~max_matches/64 admitted rows rather than on every add
     (bounds below 64 are kept exactly full).
-    A dropped row cannot come back, so while an indexed episode took part in a
-    dropped row the threshold cannot rise again, and after removals fewer
-    than max_matches rows may be stored; once those episodes are removed too,
-    the index fills up to max_matches again. ``total_found`` counts every row
+    A dropped row cannot come back, so the threshold stays below the lowest
+    priority of any dropped row that names a still-indexed episode: after
+    removals fewer than max_matches rows may be stored, and once the episodes
+    of the dropped rows are all removed the index fills up to the bound again. ``total_found`` counts every row
     ever found, ``dropped_by_bound`` those the bound discarded (on arrival or
     evicted later). Everything is deterministic given the seed and the
     sequence of calls, and survives pickling.
@@ -351,7 +367,8 @@ class MatchIndex:
             ]
         ).astype(np.int64)
         new = _sort_unique(new)
-        self._episodes[episode_id] = (*ach.insert(episode_id, achieved, a_keys), *des.insert(episode_id, desired, d_keys))
+        a_entry, d_entry = ach.insert(episode_id, achieved, a_keys), des.insert(episode_id, desired, d_keys)
+        self._episodes[episode_id] = (*a_entry, *d_entry)  # (slots, keys) per hash
         at = int(np.searchsorted(self._ids, episode_id))
         self._ids = np.insert(self._ids, at, episode_id)
         self._drop_min = np.insert(self._drop_min, at, math.inf)

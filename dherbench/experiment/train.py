@@ -26,7 +26,7 @@ from ..baselines.dher import DHERReplayBuffer
 from ..baselines.methods import ALGOS, METHODS, REPLAYS, replay_kwargs
 from ..environments import get_task, make_env
 from ..environments.fetch import HORIZON
-from . import store
+from . import checkpoint, store
 from .config import RunConfig
 
 EVAL_SEED_OFFSET = 1_000_003  # test episodes never reuse a training seed
@@ -83,7 +83,6 @@ def build_run(config: RunConfig) -> Run:
         train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False, clip_obs=5.0, epsilon=1e-4,
                                  gamma=0.98)
     eval_env = DummyVecEnv([_env_factory(config, "sparse", r) for r in range(algo.n_envs)])
-    eval_env.seed(config.seed + EVAL_SEED_OFFSET)
 
     hyper = dict(algo.hyperparameters)
     hyper.update(dict(config.hyperparameters))
@@ -112,9 +111,29 @@ def spec_action_dim(env) -> int:
     return int(np.prod(env.action_space.shape))
 
 
-def evaluate(run: Run, episodes: int) -> dict[str, float]:
+def epoch_seed(config: RunConfig, epoch: int, offset: int = 0) -> int:
+    return (config.seed * 100_003 + epoch * 1_009 + offset) % 2**31
+
+
+def begin_epoch(run: Run, epoch: int) -> None:
+    """Start every training env afresh from a seed of this epoch's own.
+
+    An epoch ends where episodes end, so this loses no experience; it makes the
+    envs' state a function of (seed, epoch), which is what lets a killed run
+    resume without saving simulator state.
+    """
+    model, env = run.model, run.train_env
+    env.seed(epoch_seed(run.config, epoch))
+    model._last_obs = env.reset()
+    if isinstance(env, VecNormalize):
+        model._last_original_obs = env.get_original_obs()
+    model._last_episode_starts = np.ones(env.num_envs, dtype=bool)
+
+
+def evaluate(run: Run, episodes: int, seed: int) -> dict[str, float]:
     """Deterministic test episodes: any-step success, last-step success, final distance."""
     env, model = run.eval_env, run.model
+    env.seed(seed)
     normalizer = run.train_env if isinstance(run.train_env, VecNormalize) else None
     hits, finals, distances = [], [], []
     while len(hits) < episodes:
@@ -165,13 +184,13 @@ def train_epoch(run: Run, epoch: int) -> dict:
     model.learn(
         total_timesteps=config.episodes_per_epoch * HORIZON,
         callback=stats,
-        reset_num_timesteps=epoch == 0,
+        reset_num_timesteps=False,
         log_interval=None,
         progress_bar=False,
     )
     collect_and_update_s = time.perf_counter() - start
     losses = model.pop_train_stats()
-    test = evaluate(run, config.test_episodes)
+    test = evaluate(run, config.test_episodes, epoch_seed(config, epoch, EVAL_SEED_OFFSET))
     buffer = model.replay_buffer
     dher = isinstance(buffer, DHERReplayBuffer)
     row = {
@@ -200,17 +219,41 @@ def train_epoch(run: Run, epoch: int) -> dict:
     return row
 
 
-def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[dict], None] | None = None):
-    """Train one run to the end, writing config.json and metrics.parquet after every epoch."""
+def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[dict], None] | None = None,
+          resume: bool = True) -> list[dict]:
+    """Train one run to the end, resuming from its checkpoint if one exists.
+
+    After every epoch: the checkpoint, then metrics.parquet (both atomic; the
+    checkpoint holds the rows too, so a kill between the two loses nothing).
+    A finished run keeps only its final policy (model.zip, normalizer.pkl).
+    """
     config = config.resolved()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     folder = store.run_dir(out, config.run_id)
     store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
     run = build_run(config)
-    rows = []
-    for epoch in range(config.epochs):
+    rows, first = [], 0
+    state = checkpoint.load(folder) if resume else None
+    if state is not None:
+        checkpoint.restore(run, state)
+        rows, first = list(state["rows"]), state["epoch"] + 1
+        store.write_metrics(folder / "metrics.parquet", rows)
+    for epoch in range(first, config.epochs):
+        begin_epoch(run, epoch)
         rows.append(train_epoch(run, epoch))
+        start = time.perf_counter()
+        checkpoint.save(run, epoch, rows, folder)
+        rows[-1]["checkpoint_s"] = time.perf_counter() - start
         store.write_metrics(folder / "metrics.parquet", rows)
         if on_epoch is not None:
             on_epoch(rows[-1])
+    finish(run, folder)
     return rows
+
+
+def finish(run: Run, folder: Path) -> None:
+    """Keep the trained policy (for videos and evaluation) and drop the bulky checkpoint."""
+    store.atomic_write(folder / "model.zip", lambda tmp: run.model.save(tmp))
+    if isinstance(run.train_env, VecNormalize):
+        store.atomic_write(folder / "normalizer.pkl", lambda tmp: run.train_env.save(tmp))
+    (folder / checkpoint.CHECKPOINT).unlink(missing_ok=True)

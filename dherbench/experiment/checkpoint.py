@@ -1,0 +1,96 @@
+"""Checkpoints that let a killed run resume as if it had never stopped.
+
+One file per run, ``checkpoint.pkl``, replaced atomically after every epoch.
+It holds the metrics rows so far, the networks and optimisers, the
+observation normaliser, the replay buffer (only its filled rows: an unfilled
+1e6-row buffer would otherwise cost hundreds of MB per epoch) and every
+random state the next epoch draws from. The training envs need no state: each
+epoch starts them from a seed of its own (see ``train.begin_epoch``).
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import random
+from pathlib import Path
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.vec_env import VecNormalize
+
+from . import store
+
+CHECKPOINT = "checkpoint.pkl"
+_MODEL_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
+
+
+def _filled_rows(buffer) -> int:
+    return buffer.buffer_size if buffer.full else buffer.pos
+
+
+def buffer_state(buffer) -> dict:
+    """The buffer's attributes, with every per-row array cut to its filled rows."""
+    rows, size = _filled_rows(buffer), buffer.buffer_size
+    state = {}
+    for name, value in buffer.__getstate__().items():
+        if name == "env":
+            continue
+        if isinstance(value, np.ndarray) and value.ndim and value.shape[0] == size:
+            state[name] = ("rows", value[:rows])
+        elif isinstance(value, dict) and value and all(
+                isinstance(v, np.ndarray) and v.ndim and v.shape[0] == size for v in value.values()):
+            state[name] = ("row_dict", {k: v[:rows] for k, v in value.items()})
+        else:
+            state[name] = ("value", value)
+    return state
+
+
+def load_buffer_state(buffer, state: dict) -> None:
+    """Write a ``buffer_state`` back into a freshly built buffer of the same shape."""
+    for name, (kind, value) in state.items():
+        if kind == "rows":
+            getattr(buffer, name)[: len(value)] = value
+        elif kind == "row_dict":
+            target = getattr(buffer, name)
+            for k, v in value.items():
+                target[k][: len(v)] = v
+        else:
+            setattr(buffer, name, value)
+
+
+def save(run, epoch: int, rows: list[dict], folder: Path) -> None:
+    model = run.model
+    state = {
+        "epoch": epoch,
+        "rows": rows,
+        "parameters": model.get_parameters(),
+        "counters": {k: getattr(model, k) for k in _MODEL_COUNTERS if hasattr(model, k)},
+        "action_space_rng": copy.deepcopy(model.action_space.np_random.bit_generator.state),
+        "normalizer": run.train_env.obs_rms if isinstance(run.train_env, VecNormalize) else None,
+        "buffer": buffer_state(model.replay_buffer),
+        "rng": {"python": random.getstate(), "numpy": np.random.get_state(), "torch": th.get_rng_state()},
+    }
+    store.atomic_write(folder / CHECKPOINT, lambda tmp: tmp.write_bytes(pickle.dumps(state, protocol=5)))
+
+
+def load(folder: Path) -> dict | None:
+    path = folder / CHECKPOINT
+    if not path.exists():
+        return None
+    return pickle.loads(path.read_bytes())
+
+
+def restore(run, state: dict) -> None:
+    """Put a built run (same config) back into the checkpointed state."""
+    model = run.model
+    model.set_parameters(state["parameters"], exact_match=True)
+    for name, value in state["counters"].items():
+        setattr(model, name, value)
+    model.action_space.np_random.bit_generator.state = state["action_space_rng"]
+    if state["normalizer"] is not None:
+        run.train_env.obs_rms = state["normalizer"]
+    load_buffer_state(model.replay_buffer, state["buffer"])
+    random.setstate(state["rng"]["python"])
+    np.random.set_state(state["rng"]["numpy"])
+    th.set_rng_state(state["rng"]["torch"])
