@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import typer
@@ -103,6 +104,170 @@ def train(
             train_run(config, out=out, on_epoch=report)
         except ValueError as error:
             _fail(str(error))
+
+
+def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+    from .experiment.grid import expand, load_grid
+
+    try:
+        grid = load_grid(grid_name)
+        if epochs is not None and (isinstance(epochs, bool) or epochs < 1):
+            raise ValueError(f"epochs must be an integer >= 1, got {epochs}")
+        runs, skipped = expand(grid, seeds=seeds, epochs=epochs, smoke=smoke)
+    except ValueError as error:
+        _fail(str(error))
+    return grid, runs, skipped
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
+
+
+def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: str, dry_run: bool, force: bool,
+             address: str | None) -> None:
+    """The body shared by `run` and `sweep`: plan, then launch what is missing."""
+    from .experiment.launchers import launch
+    from .experiment.plan import check_writable, plan
+
+    try:
+        check_writable(out)
+    except ValueError as error:
+        _fail(str(error))
+    states, counts, left = plan(runs, out)
+    for line in skipped:
+        console.print(f"[yellow]skipped[/yellow] {line}")
+    todo = [r for r, s in zip(runs, states) if force or s.state not in ("done", "running")]
+    summary = ", ".join(f"{n} {state}" for state, n in sorted(counts.items()))
+    console.print(f"{name}: {len(runs)} runs ({summary}); {len(todo)} to run; about {_hours(left)} left")
+    corrupt = [s for s in states if s.state == "corrupt"]
+    for s in corrupt:
+        console.print(f"[red]corrupt[/red] {s.detail} (left in place; --force retrains it)")
+    if dry_run or not todo:
+        return
+    jobs = jobs or os.cpu_count() or 1
+    from rich.live import Live
+
+    def render(update: dict) -> str:
+        finished = update["finished"]
+        failed = sum(r["status"] == "failed" for r in finished)
+        return (f"done {sum(r['status'] in ('done', 'skipped') for r in finished)}/{len(todo)}  "
+                f"failed {failed}  waiting or running {update['pending']}")
+
+    with Live(render({"finished": [], "pending": len(todo)}), console=console, transient=False) as live:
+        try:
+            results = launch(todo, out, jobs, launcher, force=force, ray_address=address,
+                             on_update=lambda u: live.update(render(u)))
+        except ValueError as error:
+            _fail(str(error))
+    failed = [r for r in results if r["status"] in ("failed", "corrupt")]
+    for r in failed:
+        console.print(f"[red]{r['status']}[/red] {r['run_id']}: {r['error']}")
+    console.print(f"{name}: {len(results) - len(failed)} of {len(results)} runs finished; {len(failed)} failed")
+    if failed:
+        raise typer.Exit(min(len(failed), 125))  # the exit status says how many failed
+
+
+@app.command()
+def run(
+    grid: str = typer.Argument(..., help="a grid in sweeps/ (fig3, velocity, snake, herplus, full) or a .toml path"),
+    seeds: int = typer.Option(None, help="seeds per cell (default: the grid's; 1 with --smoke)"),
+    epochs: int = typer.Option(None, help="epochs per run (default: the grid's schedule)"),
+    jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
+    launcher: str = typer.Option("local", help="local, ray or slurm"),
+    address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
+    out: Path = typer.Option(Path("results"), help="results folder"),
+    smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs: every method and task in minutes"),
+    dry_run: bool = typer.Option(False, help="print the plan only"),
+    force: bool = typer.Option(False, help="retrain finished runs too"),
+) -> None:
+    """Run every missing or incomplete run of a grid; finished runs are skipped."""
+    spec, runs, skipped = _grid_runs(grid, seeds, epochs, smoke)
+    _execute(spec.name + (" (smoke)" if smoke else ""), runs, skipped, out, jobs, launcher, dry_run, force, address)
+
+
+SWEEP_DEFAULTS = {"velocity": ("dy-reaching", "0.001,0.011,0.016", "plain,her,herplus,dher")}
+
+
+@app.command()
+def sweep(
+    factor: str = typer.Argument(..., help=f"the factor to sweep: {', '.join(SWEEP_DEFAULTS)}"),
+    task: str = typer.Option(None, help="default: dy-reaching"),
+    values: str = typer.Option(None, help="comma-separated values (default: the paper's 0.001,0.011,0.016)"),
+    methods: str = typer.Option(None, help="comma-separated methods (default: plain,her,herplus,dher)"),
+    seeds: int = typer.Option(5, help="seeds per cell"),
+    epochs: int = typer.Option(None, help="epochs per run (default: the algorithm's)"),
+    jobs: int = typer.Option(None),
+    launcher: str = typer.Option("local"),
+    address: str = typer.Option(None),
+    out: Path = typer.Option(Path("results")),
+    smoke: bool = typer.Option(False),
+    dry_run: bool = typer.Option(False),
+    force: bool = typer.Option(False),
+) -> None:
+    """A one-factor sweep built on the fly; the same path as `run`."""
+    from .experiment.grid import Grid, expand
+
+    if factor not in SWEEP_DEFAULTS:
+        _fail(f"unknown factor {factor!r}; choose one of {', '.join(SWEEP_DEFAULTS)}")
+    default_task, default_values, default_methods = SWEEP_DEFAULTS[factor]
+    try:
+        parsed = tuple(float(v) for v in (values or default_values).split(","))
+        grid = Grid(name=f"sweep-{factor}", tasks=(task or default_task,),
+                    methods=tuple(m.strip() for m in (methods or default_methods).split(",")),
+                    velocities=parsed, seeds=seeds)
+        from .baselines.methods import get_method
+        from .environments import get_task
+
+        get_task(grid.tasks[0])
+        [get_method(m) for m in grid.methods]
+        for v in parsed:
+            if not (v > 0 and v == v and v != float("inf")):
+                raise ValueError(f"velocity must be a finite number > 0, got {v}")
+        if epochs is not None and epochs < 1:
+            raise ValueError(f"epochs must be an integer >= 1, got {epochs}")
+        runs, skipped = expand(grid, seeds=1 if smoke else seeds, epochs=epochs, smoke=smoke)
+    except ValueError as error:
+        _fail(str(error).replace("could not convert string to float", "values must be numbers"))
+    _execute(grid.name, runs, skipped, out, jobs, launcher, dry_run, force, address)
+
+
+@app.command()
+def status(
+    grid: str = typer.Argument(None, help="a grid name or path; default: every run stored under --out"),
+    out: Path = typer.Option(Path("results")),
+    seeds: int = typer.Option(None),
+    epochs: int = typer.Option(None),
+    smoke: bool = typer.Option(False),
+) -> None:
+    """Per run: done / running / partial (epoch k of E) / failed / missing / corrupt, and CPU time."""
+    from .experiment.config import RunConfig
+    from .experiment.plan import plan
+
+    if grid is None:
+        import json
+
+        runs = [RunConfig.from_dict({k: v for k, v in json.loads(p.read_text()).items() if k != "run_id"})
+                for p in sorted(out.glob("runs/*/config.json"))]
+        name = str(out)
+    else:
+        spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke)
+        name = spec.name + (" (smoke)" if smoke else "")
+    states, counts, left = plan(runs, out)
+    table = Table(title=f"{name}: {len(runs)} runs")
+    for column in ("run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU time"):
+        table.add_column(column)
+    colours = {"done": "green", "running": "cyan", "partial": "yellow", "failed": "red", "corrupt": "red"}
+    for config, s in zip(runs, states):
+        label = s.state if s.state != "partial" else f"partial (epoch {s.epochs_done} of {s.epochs})"
+        if s.detail:
+            label += f": {s.detail[:80]}"
+        colour = colours.get(s.state, "white")
+        table.add_row(s.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
+                      f"[{colour}]{label}[/{colour}]", f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
+    console.print(table)
+    spent = sum(s.cpu_s for s in states)
+    console.print(", ".join(f"{n} {k}" for k, n in sorted(counts.items())) +
+                  f"; {_hours(spent)} spent, about {_hours(left)} left")
 
 
 def main() -> None:  # pragma: no cover

@@ -95,6 +95,8 @@ class AlgoSpec:
     epochs: int = 50
     normalize: bool = True  # running mean/std of observations and goals (clip 5)
     noise_std: float | None = None  # Gaussian action noise
+    # `--smoke`: a schedule of seconds that still runs every code path (updates included)
+    smoke: dict = field(default_factory=lambda: {"epochs": 2, "episodes_per_epoch": 4, "test_episodes": 2})
 
 
 _CONTINUOUS = dict(
@@ -125,6 +127,8 @@ ALGOS: dict[str, AlgoSpec] = {
                 policy_kwargs={"net_arch": [32, 32]},
             ),
             n_envs=1, episodes_per_epoch=20, test_episodes=10, epochs=200, normalize=False,  # 200 x 20 x 50 = 200k steps
+            smoke={"epochs": 2, "episodes_per_epoch": 10, "test_episodes": 2,
+                   "hyperparameters": {"learning_starts": 100}},
         ),
     )
 }
