@@ -17,11 +17,14 @@ eps = 0.01):
 
 Episodes: the gripper (achieved goal) random-walks from near a start point,
 the desired goal moves on a straight line in the table plane at 0.011 per
-step, like the paper's Dynamic Reaching. Run: python benchmarks/bench_dher_index.py
+step, like the paper's Dynamic Reaching. Timings are single-threaded wall
+clock with the garbage collector off. Run: python benchmarks/bench_dher_index.py
+(optionally with other sizes as arguments; ~2.5 minutes on 2 slow cores).
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from pathlib import Path
@@ -119,6 +122,7 @@ def rounded_batch(achieved, desired, failed):
 
 
 def main():
+    gc.disable()  # no collector pauses inside the timed sections (nothing here makes cycles)
     t_start = time.perf_counter()
     n_max = max(SIZES)
     achieved, desired, failed = reaching_episodes(n_max + BRUTE_PROBES)

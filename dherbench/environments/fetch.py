@@ -58,18 +58,25 @@ def _check_direction(direction) -> tuple[float, float, float]:
 def fit_line_start(rng, anchor, jitter, direction, travel, region) -> np.ndarray:
     """Start of a straight path of length ``travel`` whose every point lies in ``region``.
 
-    The path's midpoint is the anchor plus uniform jitter, restricted to the
-    midpoints for which the path fits, so short paths get the companion code's
-    full jitter and long ones are centred where they fit.
+    As in the companion code the goal starts at the anchor (the gripper) plus
+    uniform jitter and moves away from it. Where that path would leave the
+    region, the jitter window slides back along the direction of motion, to the
+    nearest place where the whole path fits (keeping its width), so the goal
+    then starts behind the anchor and passes it.
     """
-    d = np.asarray(direction) / np.linalg.norm(direction)
-    half = np.abs(d) * travel / 2
-    low = np.maximum(anchor - jitter, region[0] + half)
-    high = np.minimum(anchor + jitter, region[1] - half)
-    if np.any(low > high + 1e-12):
+    d = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
+    lo = region[0] - np.minimum(0.0, d * travel)  # feasible starts, per axis
+    hi = region[1] - np.maximum(0.0, d * travel)
+    if np.any(lo > hi + 1e-12):
         raise ValueError("goal path does not fit the workspace")
-    mid = rng.uniform(low, np.maximum(low, high))
-    return mid - d * travel / 2
+    width = 2 * np.asarray(jitter, dtype=np.float64)
+    w_lo = np.clip(anchor - jitter, lo, hi)
+    w_hi = np.clip(anchor + jitter, lo, hi)
+    too_far = anchor - jitter > hi  # window entirely beyond the feasible starts
+    w_lo = np.where(too_far, np.maximum(lo, hi - width), w_lo)
+    too_near = anchor + jitter < lo
+    w_hi = np.where(too_near, np.minimum(hi, lo + width), w_hi)
+    return rng.uniform(w_lo, np.maximum(w_lo, w_hi))
 
 
 def max_line_velocity(direction, region, horizon=HORIZON) -> float:
