@@ -126,10 +126,14 @@ def _hours(seconds: float) -> str:
 def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: str, dry_run: bool, force: bool,
              address: str | None) -> None:
     """The body shared by `run` and `sweep`: plan, then launch what is missing."""
-    from .experiment.launchers import launch
+    from .experiment.launchers import LAUNCHERS, launch
     from .experiment.plan import check_writable, plan
 
     try:
+        if launcher not in LAUNCHERS:
+            raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
+        if jobs is not None and jobs < 1:
+            raise ValueError(f"jobs must be an integer >= 1, got {jobs}")
         check_writable(out)
     except ValueError as error:
         _fail(str(error))

@@ -1,0 +1,180 @@
+"""Grids, the runner and the store: de-duplication, resume after SIGKILL, failures, locks, bad input."""
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from dherbench.cli import app
+from dherbench.experiment.config import RunConfig
+from dherbench.experiment.grid import available_grids, expand, load_grid
+from dherbench.experiment.launchers import launch
+from dherbench.experiment.runner import run_one, run_state
+
+TIMING = ["wall_s", "train_s", "checkpoint_s"]
+
+
+def tiny(method="her", seed=0, epochs=3, **kwargs):
+    return RunConfig("dy-reaching", method, seed=seed, epochs=epochs, episodes_per_epoch=2, test_episodes=2,
+                     **kwargs).resolved()
+
+
+def _metrics(out, config):
+    return pd.read_parquet(Path(out) / "runs" / config.run_id / "metrics.parquet")
+
+
+def _digest(folder: Path) -> dict:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and not p.name.endswith(".lock")}
+
+
+def test_grids_expand_and_share_runs():
+    assert {"fig3", "velocity", "snake", "herplus", "full"} <= set(available_grids())
+    fig3, _ = expand(load_grid("fig3"))
+    velocity, _ = expand(load_grid("velocity"))
+    assert len(fig3) == 3 * 5 * 5 and len(velocity) == 4 * 3 * 5
+    shared = {r.run_id for r in fig3} & {r.run_id for r in velocity}
+    assert len(shared) == 3 * 5  # Dy-Reaching at 0.011 x plain, her, dher x 5 seeds
+    assert all(r.epochs == 50 and r.episodes_per_epoch == 100 for r in fig3)
+    full, skipped = expand(load_grid("full"))
+    assert len({r.run_id for r in full}) == len(full)
+    assert any("dy-pushing at velocity 0.016" in s for s in skipped)
+    snake, _ = expand(load_grid("snake"))
+    assert all(r.algo == "dqn" and r.epochs == 200 for r in snake)
+
+
+def test_smoke_shrinks_every_grid_to_one_seed_and_tiny_epochs():
+    for name in available_grids():
+        runs, _ = expand(load_grid(name), smoke=True)
+        assert {r.seed for r in runs} == {0}
+        assert all(r.epochs == 2 and r.episodes_per_epoch <= 10 for r in runs)
+        full, _ = expand(load_grid(name))
+        assert {(r.task, r.method, r.velocity) for r in runs} == {(r.task, r.method, r.velocity) for r in full}
+
+
+def test_sigkill_mid_epoch_then_resume_equals_uninterrupted(tmp_path):
+    config = tiny("dher", epochs=3)
+    run_one(config.to_dict(), str(tmp_path / "clean"))
+    clean = _metrics(tmp_path / "clean", config)
+
+    out = tmp_path / "killed"
+    script = textwrap.dedent(f"""
+        from dherbench.experiment.runner import run_one
+        run_one({config.to_dict()!r}, {str(out)!r})
+    """)
+    child = subprocess.Popen([sys.executable, "-c", script])
+    metrics = out / "runs" / config.run_id / "metrics.parquet"
+    deadline = time.time() + 300
+    while not metrics.exists() and time.time() < deadline and child.poll() is None:
+        time.sleep(0.05)
+    assert child.poll() is None, "the run finished before it could be killed"
+    os.kill(child.pid, signal.SIGKILL)  # mid epoch 1: epoch 0 is stored
+    child.wait()
+    state = run_state(config, out)
+    assert state.state == "partial" and state.epochs_done < 3
+    assert run_one(config.to_dict(), str(out))["status"] == "done"
+    resumed = _metrics(out, config)
+    pd.testing.assert_frame_equal(resumed.drop(columns=TIMING), clean.drop(columns=TIMING))
+    assert not (out / "runs" / config.run_id / "checkpoint.pkl").exists()
+
+
+def test_a_failing_run_is_recorded_and_the_grid_goes_on(tmp_path):
+    good = tiny("plain", epochs=1)
+    bad = tiny("plain", epochs=1, hyperparameters=(("no_such_setting", 1),))
+    results = launch([bad, good], tmp_path, jobs=2)
+    status = {r["run_id"]: r["status"] for r in results}
+    assert status == {bad.run_id: "failed", good.run_id: "done"}
+    failed = json.loads((tmp_path / "runs" / bad.run_id / "failed.json").read_text())
+    assert "no_such_setting" in failed["traceback"]
+    assert run_state(bad, tmp_path).state == "failed"
+    # running again skips the finished run and retries the failed one
+    again = {r["run_id"]: r["status"] for r in launch([bad, good], tmp_path, jobs=1)}
+    assert again == {bad.run_id: "failed", good.run_id: "skipped"}
+
+
+def test_two_processes_on_one_folder_train_each_run_once(tmp_path):
+    config = tiny("her", epochs=2)
+    script = textwrap.dedent(f"""
+        import json
+        from dherbench.experiment.runner import run_one
+        print(json.dumps(run_one({config.to_dict()!r}, {str(tmp_path)!r})))
+    """)
+    children = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    statuses = sorted(json.loads(c.communicate()[0].strip().splitlines()[-1])["status"] for c in children)
+    assert statuses in (["done", "running elsewhere"], ["done", "skipped"])
+    assert len(_metrics(tmp_path, config)) == 2
+
+
+def test_corrupt_metrics_are_reported_by_name_and_left_in_place(tmp_path):
+    config = tiny("plain", epochs=1)
+    folder = tmp_path / "runs" / config.run_id
+    folder.mkdir(parents=True)
+    (folder / "metrics.parquet").write_bytes(b"PAR1 this is not a parquet file")
+    before = _digest(folder)
+    state = run_state(config, tmp_path)
+    assert state.state == "corrupt" and str(folder / "metrics.parquet") in state.detail
+    assert run_one(config.to_dict(), str(tmp_path))["status"] == "corrupt"
+    assert _digest(folder) == before
+
+
+@pytest.fixture()
+def stored_run(tmp_path):
+    """A results folder holding one finished run, to check bad input leaves it alone."""
+    config = tiny("plain", epochs=1)
+    run_one(config.to_dict(), str(tmp_path))
+    return tmp_path, _digest(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["run", "fig9"], "unknown grid 'fig9'; choose one of"),
+        (["run", "fig3", "--seeds", "0"], "seeds must be an integer >= 1"),
+        (["run", "fig3", "--epochs", "0"], "epochs must be an integer >= 1"),
+        (["run", "fig3", "--launcher", "k8s"], "unknown launcher 'k8s'; choose one of local, ray, slurm"),
+        (["sweep", "gravity"], "unknown factor 'gravity'; choose one of velocity"),
+        (["sweep", "velocity", "--task", "dy-flying"], "unknown task 'dy-flying'; choose one of dy-reaching"),
+        (["sweep", "velocity", "--methods", "her,ppo"], "unknown method 'ppo'; choose one of plain, her"),
+        (["sweep", "velocity", "--values", "0.011,-1"], "velocity must be a finite number > 0"),
+        (["sweep", "velocity", "--values", "nan"], "velocity must be a finite number > 0"),
+        (["sweep", "velocity", "--values", "0.011,abc"], "values must be numbers"),
+    ],
+)
+def test_bad_input_gets_one_line_and_touches_nothing(stored_run, args, message):
+    out, before = stored_run
+    result = CliRunner().invoke(app, [*args, "--out", str(out), "--smoke"] if args[0] != "status" else args)
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert len([line for line in result.output.strip().splitlines() if line.strip()]) <= 2
+    assert _digest(out) == before
+
+
+def test_unwritable_out_is_a_one_line_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    result = CliRunner().invoke(app, ["run", "fig3", "--smoke", "--out", str(blocker / "results")])
+    assert result.exit_code == 2 and "not writable" in result.output
+
+
+def test_run_smoke_twice_then_status_all_done(tmp_path):
+    grid = tmp_path / "mini.toml"
+    grid.write_text('tasks = ["dy-reaching", "dy-snake"]\nmethods = ["her", "dher"]\nvelocities = [0.011]\n')
+    runner = CliRunner()
+    first = runner.invoke(app, ["run", str(grid), "--smoke", "--jobs", "2", "--out", str(tmp_path / "r")])
+    assert first.exit_code == 0, first.output
+    assert "4 of 4 runs finished; 0 failed" in first.output
+    second = runner.invoke(app, ["run", str(grid), "--smoke", "--out", str(tmp_path / "r")])
+    assert "0 to run" in second.output
+    status = runner.invoke(app, ["status", str(grid), "--smoke", "--out", str(tmp_path / "r")])
+    assert "4 done" in status.output
+    dry = runner.invoke(app, ["run", str(grid), "--seeds", "1", "--out", str(tmp_path / "r"), "--dry-run"])
+    assert "4 runs (4 missing)" in dry.output and "CPU-hours left" in dry.output
