@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import typer
@@ -151,13 +152,33 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
     jobs = jobs or os.cpu_count() or 1
     from rich.live import Live
 
-    def render(update: dict) -> str:
-        finished = update["finished"]
-        failed = sum(r["status"] == "failed" for r in finished)
-        return (f"done {sum(r['status'] in ('done', 'skipped') for r in finished)}/{len(todo)}  "
-                f"failed {failed}  waiting or running {update['pending']}")
+    from .experiment.runner import run_state
 
-    with Live(render({"finished": [], "pending": len(todo)}), console=console, transient=False) as live:
+    started = time.monotonic()
+
+    def render(update: dict) -> Table:
+        finished = update["finished"]
+        ids = {r["run_id"] for r in finished}
+        failed = sum(r["status"] == "failed" for r in finished)
+        running = []
+        for config in todo:
+            if config.run_id not in ids and len(running) < jobs:
+                state = run_state(config, out)
+                if state.state == "running":
+                    running.append((config, state))
+        elapsed = time.monotonic() - started
+        share = len(finished) / len(todo)
+        eta = f"{(elapsed / share - elapsed) / 60:.0f} min" if share > 0 else f"~{left / jobs / 60:.0f} min"
+        table = Table(title=f"{name}: done {len(finished) - failed}/{len(todo)}, running {len(running)}, "
+                            f"failed {failed}, ETA {eta}", show_edge=False)
+        for column in ("running run", "task", "method", "velocity", "seed", "epoch"):
+            table.add_column(column)
+        for config, state in running:
+            table.add_row(config.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
+                          f"{state.epochs_done}/{state.epochs}")
+        return table
+
+    with Live(render({"finished": []}), console=console, transient=False, refresh_per_second=1) as live:
         try:
             results = launch(todo, out, jobs, launcher, force=force, ray_address=address,
                              on_update=lambda u: live.update(render(u)))
