@@ -52,30 +52,41 @@ def snake_rate(steps: int) -> float:
 
 
 def mujoco_rate(env_id: str, steps: int) -> float:
-    """MuJoCo alone: mj_step with the Fetch n_substeps (20), no Python env around it."""
+    """MuJoCo alone: the time inside mj_step (n_substeps = 20) during a real rollout.
+
+    The env is driven as usual (actions, finger pinning), but only the physics
+    calls are timed, so this is the floor any Fetch env step pays.
+    """
     env = gym.make(env_id).unwrapped
     env.reset(seed=0)
     model, data = env.model, env.data
-    start = time.perf_counter()
-    for _ in range(steps):
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, 4)).astype(np.float32)
+    physics = 0.0
+    for i, a in enumerate(actions):
+        if i % 50 == 0:  # episodes of the paper's horizon, as in the env rows
+            env.reset(seed=i)
+        env._set_action(a)
+        start = time.perf_counter()
         mujoco.mj_step(model, data, nstep=env.n_substeps)
-    return steps / (time.perf_counter() - start)
+        physics += time.perf_counter() - start
+        env._step_callback()
+    return steps / physics
 
 
 ROWS = {
     "FetchReach-v4 (plain)": lambda n: env_rate("FetchReach-v4", n),
     "Dy-Reaching": lambda n: env_rate("dherbench/DyReaching-v0", n),
     "Dy-Circling": lambda n: env_rate("dherbench/DyCircling-v0", n),
-    "mujoco mj_step x20 (reach model)": lambda n: mujoco_rate("FetchReach-v4", n),
+    "MuJoCo physics only (reach model)": lambda n: mujoco_rate("FetchReach-v4", n),
     "FetchPush-v4 (plain)": lambda n: env_rate("FetchPush-v4", n),
     "Dy-Pushing": lambda n: env_rate("dherbench/DyPushing-v0", n),
-    "mujoco mj_step x20 (push model)": lambda n: mujoco_rate("FetchPush-v4", n),
+    "MuJoCo physics only (push model)": lambda n: mujoco_rate("FetchPush-v4", n),
     "Dy-Snake": snake_rate,
 }
 BASE = {
     "Dy-Reaching": "FetchReach-v4 (plain)", "Dy-Circling": "FetchReach-v4 (plain)",
-    "mujoco mj_step x20 (reach model)": "FetchReach-v4 (plain)",
-    "Dy-Pushing": "FetchPush-v4 (plain)", "mujoco mj_step x20 (push model)": "FetchPush-v4 (plain)",
+    "MuJoCo physics only (reach model)": "FetchReach-v4 (plain)",
+    "Dy-Pushing": "FetchPush-v4 (plain)", "MuJoCo physics only (push model)": "FetchPush-v4 (plain)",
 }
 
 
@@ -97,7 +108,7 @@ def main() -> None:
     for name, rate in median.items():
         base = BASE.get(name)
         ratio = f"{rate / median[base]:.3f}" if base else "-"
-        over = f"{median[base] / rate - 1:+.1%}" if base and "mujoco" not in name else "-"
+        over = f"{median[base] / rate - 1:+.1%}" if base and "MuJoCo" not in name else "-"
         print(f"| {name:34s} | {rate:7.0f} | {1000 / rate:7.3f} | {ratio:>12s} | {over:>15s} |")
 
 

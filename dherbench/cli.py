@@ -295,5 +295,63 @@ def status(
                   f"; {_hours(spent)} spent, about {_hours(left)} left")
 
 
+# --- analysis commands: plot, report, render (dherbench.analysis) -------------------------------------------
+
+
+@app.command()
+def plot(
+    figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 overview (default: all)"),
+    results: Path = typer.Option(Path("results"), help="results folder (reads runs/, writes figures/)"),
+    format: str = typer.Option("png", "--format", help="png, pdf or svg"),
+) -> None:
+    """Draw the paper's figures from stored metrics into <results>/figures/fig<id>.<format>."""
+    from .analysis.figures import make_figures
+
+    try:
+        drawn = make_figures(results, figures or None, format)
+    except ValueError as error:
+        _fail(str(error))
+    for figure in drawn:
+        state = "no data" if figure.empty else "partial" if figure.partial else "complete"
+        console.print(f"fig {figure.id}: {figure.path} ({state})")
+        for line in figure.missing + figure.notes:
+            console.print(f"  [yellow]{line}[/yellow]")
+
+
+@app.command()
+def report(results: Path = typer.Option(Path("results"), help="results folder")) -> None:
+    """Write <results>/REPORT.md: per figure a score table, and a verdict on each of the paper's claims."""
+    from .analysis.report import write_report
+
+    try:
+        written = write_report(results)
+    except ValueError as error:
+        _fail(str(error))
+    for claim in written.claims:
+        console.print(f"claim {claim.claim.number}: {claim.headline}")
+    console.print(f"report: {written.path}")
+
+
+@app.command()
+def render(
+    run: str = typer.Argument(..., help="a run_id or a unique prefix of one (see `dherbench status`)"),
+    results: Path = typer.Option(Path("results"), help="results folder"),
+    episodes: int = typer.Option(3, min=1, help="deterministic episodes to record"),
+    out: Path = typer.Option(None, help="GIF path (default: <results>/runs/<run_id>/policy.gif)"),
+) -> None:
+    """Record a finished run's deterministic policy as a GIF."""
+    from .analysis.render import render_run
+
+    try:
+        result = render_run(results, run, episodes=episodes, out=out)
+    except ValueError as error:
+        _fail(str(error))
+    console.print(f"{result.path}: {result.episodes} episode(s), {result.successes} successful, {result.frames} "
+                  f"frames (every {result.stride}. step), {result.bytes / 1024:.0f} KB")
+
+
+# --- end of analysis commands ---------------------------------------------------------------------------------
+
+
 def main() -> None:  # pragma: no cover
     app()

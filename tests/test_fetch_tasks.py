@@ -188,3 +188,24 @@ def test_render_rgb_array_draws_the_target_at_the_goal(task):
     assert frame.shape == (96, 96, 3) and frame.dtype == np.uint8 and frame.std() > 1.0
     site = env.model.site("target0").id
     np.testing.assert_allclose(env.data.site_xpos[site], env.goal, atol=1e-6)
+
+
+@pytest.mark.parametrize("task, plain", [("dy-reaching", "FetchReach-v4"), ("dy-pushing", "FetchPush-v4")])
+def test_observations_equal_the_plain_fetch_env_bit_for_bit(task, plain):
+    """The cached joint lookup changes speed, not values."""
+    import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+    ours, theirs = make_env(task).unwrapped, gym.make(plain).unwrapped
+    ours.reset(seed=0)
+    theirs.reset(seed=0)
+    # same physical start (the goal and, for pushing, the object start differ by design)
+    theirs.data.qpos[:] = ours.data.qpos
+    theirs.data.qvel[:] = ours.data.qvel
+    theirs._mujoco.mj_forward(theirs.model, theirs.data)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(30, 4)).astype(np.float32)
+    for a in actions:
+        o1, *_ = ours.step(a)
+        o2, *_ = theirs.step(a)
+        np.testing.assert_array_equal(o1["observation"], o2["observation"])
+        np.testing.assert_array_equal(o1["achieved_goal"], o2["achieved_goal"])

@@ -86,6 +86,33 @@ def max_line_velocity(direction, region, horizon=HORIZON) -> float:
     return float(((region[1] - region[0])[moving] / d[moving]).min() / horizon)
 
 
+class CachedJointUtils:
+    """gymnasium-robotics' mujoco_utils, with ``robot_get_obs`` read from cached addresses.
+
+    The stock call looks up each of the robot's joints by name on every step
+    (about 30% of a Fetch step); the addresses never change, so we look them
+    up once. Same values, bit for bit (tests/test_fetch_tasks.py checks it).
+    """
+
+    def __init__(self, utils, model, joint_names):
+        import mujoco
+
+        self._utils = utils
+        names = [n for n in joint_names if n.startswith("robot")]
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+        one_dof = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        if not all(model.jnt_type[i] in one_dof for i in ids):
+            raise ValueError("CachedJointUtils handles hinge and slide joints only")
+        self._qpos = np.array([model.jnt_qposadr[i] for i in ids])
+        self._qvel = np.array([model.jnt_dofadr[i] for i in ids])
+
+    def robot_get_obs(self, model, data, joint_names):
+        return data.qpos[self._qpos], data.qvel[self._qvel]
+
+    def __getattr__(self, name):
+        return getattr(self._utils, name)
+
+
 class DynamicGoalMixin:
     """What the three Fetch tasks share: the moving goal, the paper's rewards, success.
 
@@ -104,6 +131,9 @@ class DynamicGoalMixin:
         self.horizon = int(horizon)
         self._law = None
         self._reached = False
+
+    def _cache_joints(self):
+        self._utils = CachedJointUtils(self._utils, self.model, self._model_names.joint_names)
 
     @property
     def goal_law(self):
@@ -178,6 +208,7 @@ class DyReachingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         MujocoFetchReachEnv.__init__(self, reward_type="sparse", **kwargs)
         self.reward_type = check_reward_type(reward_type)  # the parent reset it
         self.distance_threshold = distance_threshold
+        self._cache_joints()
         EzPickle.__init__(
             self, velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter, horizon, **kwargs
         )
@@ -227,6 +258,7 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         MujocoFetchReachEnv.__init__(self, reward_type="sparse", **kwargs)
         self.reward_type = check_reward_type(reward_type)
         self.distance_threshold = distance_threshold
+        self._cache_joints()
         EzPickle.__init__(
             self, velocity, reward_type, distance_threshold, freeze_on_success, radius, center_jitter, speed_unit,
             horizon, **kwargs,
@@ -281,6 +313,7 @@ class DyPushingEnv(DynamicGoalMixin, MujocoFetchPushEnv):
         MujocoFetchPushEnv.__init__(self, reward_type="sparse", **kwargs)
         self.reward_type = check_reward_type(reward_type)
         self.distance_threshold = distance_threshold
+        self._cache_joints()
         EzPickle.__init__(
             self, velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter, horizon, **kwargs
         )

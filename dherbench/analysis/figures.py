@@ -1,0 +1,405 @@
+"""The paper's figures as data, and each one drawn from the stored metrics.
+
+A figure is a task at one velocity with a list of methods (or the overview:
+final success for every task, velocity and method). Its curves are test
+success against epochs (episodes on Dy-Snake), the mean over seeds with a 95%
+bootstrap band. The grid a figure comes from says which cells and seeds it
+should have; missing ones are listed and the figure's title says "partial".
+Runs still training are drawn as far as they go (and make a figure partial);
+the numbers in the report use complete runs only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..baselines.methods import METHODS
+from ..environments import get_task
+from . import stats
+from .load import Selection, curves, default_velocity, load, same_velocity, select
+
+FORMATS = ("png", "pdf", "svg")
+# One colour per method in every figure (matplotlib's tab10 entries).
+METHOD_COLORS = {
+    "plain": "#1f77b4",
+    "her": "#ff7f0e",
+    "dense": "#2ca02c",
+    "dense2": "#9467bd",
+    "herplus": "#8c564b",
+    "dher": "#d62728",
+}
+FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epochs (at least its last)
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    id: str
+    title: str
+    grid: str  # the sweeps/*.toml the figure's runs come from
+    task: str | None = None  # None: the overview (every task)
+    velocity: float | None = None  # None: the task's default
+    methods: tuple[str, ...] = ()
+    x: str = "epochs"  # or "episodes" (Dy-Snake)
+    algo_label: str = "ddpg"  # legend names: METHODS[m].legend(algo_label)
+
+
+_FIG3 = ("plain", "her", "dense", "dense2", "dher")
+FIGURES: dict[str, FigureSpec] = {
+    f.id: f
+    for f in (
+        FigureSpec("3a", "Figure 3a: Dy-Reaching, v = 0.011", "fig3", "dy-reaching", 0.011, _FIG3),
+        FigureSpec("3b", "Figure 3b: Dy-Circling, v = 0.011", "fig3", "dy-circling", 0.011, _FIG3),
+        FigureSpec("3c", "Figure 3c: Dy-Pushing, v = 0.011", "fig3", "dy-pushing", 0.011, _FIG3),
+        FigureSpec("4", "Figure 4: Dy-Reaching, low velocity v = 0.001", "velocity", "dy-reaching", 0.001,
+                   ("plain", "her", "herplus", "dher")),
+        FigureSpec("5", "Figure 5: Dy-Reaching, high velocity v = 0.016", "velocity", "dy-reaching", 0.016,
+                   ("plain", "her", "herplus", "dher")),
+        FigureSpec("6", "Figure 6: Dy-Snake", "snake", "dy-snake", None, _FIG3, x="episodes", algo_label="dqn"),
+        FigureSpec("7", "Figure 7: Dy-Snake, HER+ knows how the food moves", "herplus", "dy-snake", None,
+                   ("plain", "herplus", "dher"), x="episodes", algo_label="dqn"),
+        FigureSpec("overview", "Overview: final test success per method, task and velocity", "full"),
+    )
+}
+
+
+def get_figure(figure_id: str) -> FigureSpec:
+    if figure_id not in FIGURES:
+        raise ValueError(f"unknown figure {figure_id!r}; choose one of {', '.join(FIGURES)}")
+    return FIGURES[figure_id]
+
+
+def check_format(fmt: str) -> str:
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    return fmt
+
+
+def legend_name(method: str, algo: str) -> str:
+    return METHODS[method].legend(algo)
+
+
+def expected_seeds(grid_name: str) -> dict[tuple[str, str, float], set[int]]:
+    """(task, method, velocity) -> the seeds the grid asks for (any schedule: cells, not run ids)."""
+    from ..experiment.grid import expand, load_grid
+
+    try:
+        runs, _ = expand(load_grid(grid_name))
+    except ValueError:  # a grid file removed or broken: nothing is expected
+        return {}
+    cells: dict[tuple[str, str, float], set[int]] = {}
+    for config in runs:
+        cells.setdefault((config.task, config.method, float(config.velocity)), set()).add(config.seed)
+    return cells
+
+
+def _expected_for(cells: dict, task: str, velocity: float, method: str) -> set[int]:
+    for (t, m, v), seeds in cells.items():
+        if t == task and m == method and same_velocity(v, velocity):
+            return seeds
+    return set()
+
+
+@dataclass
+class MethodData:
+    method: str
+    legend: str
+    x: np.ndarray
+    matrix: np.ndarray  # seeds x points, NaN where a run has not got that far
+    run_ids: list[str]
+    seeds: list[int]
+    complete: list[bool]
+    expected: set[int]
+
+    @property
+    def missing(self) -> list[int]:
+        return sorted(self.expected - set(self.seeds))
+
+    @property
+    def in_progress(self) -> int:
+        return sum(not c for c in self.complete)
+
+    def complete_curves(self) -> list[np.ndarray]:
+        return [self.matrix[i] for i, c in enumerate(self.complete) if c]
+
+
+@dataclass
+class FigureData:
+    spec: FigureSpec
+    velocity: float | None
+    methods: list[MethodData]
+    selection: Selection | None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def partial(self) -> bool:
+        return any(m.missing or m.in_progress for m in self.methods)
+
+    @property
+    def empty(self) -> bool:
+        return all(len(m.run_ids) == 0 for m in self.methods)
+
+    def missing_lines(self) -> list[str]:
+        """One line per method that lacks seeds or has runs still training."""
+        lines = []
+        for m in self.methods:
+            parts = []
+            if m.missing:
+                seeds = "" if len(m.missing) == len(m.expected) else f" (seeds {_ranges(m.missing)})"
+                parts.append(f"{len(m.missing)} of {len(m.expected)} seeds missing{seeds}")
+            if m.in_progress:
+                parts.append(f"{m.in_progress} run(s) in progress")
+            if parts:
+                lines.append(f"{m.legend}: {', '.join(parts)}")
+        return lines
+
+    def summary(self) -> str:
+        """A compact line for the figure's footnote."""
+        missing = [f"{m.legend} {len(m.missing)}/{len(m.expected)}" for m in self.methods if m.missing]
+        running = [f"{m.legend} {m.in_progress}" for m in self.methods if m.in_progress]
+        parts = []
+        if missing:
+            parts.append("seeds missing: " + ", ".join(missing))
+        if running:
+            parts.append("runs in progress (drawn as far as they go): " + ", ".join(running))
+        return "; ".join(parts)
+
+
+def _ranges(values: list[int]) -> str:
+    """[0, 1, 2, 4] -> '0-2, 4'."""
+    out, start = [], None
+    for i, v in enumerate(values):
+        if start is None:
+            start = v
+        if i + 1 == len(values) or values[i + 1] != v + 1:
+            out.append(str(start) if start == v else f"{start}-{v}")
+            start = None
+    return ", ".join(out)
+
+
+def figure_data(frame: pd.DataFrame, spec: FigureSpec) -> FigureData:
+    """The runs and curves of one curve figure, with what is missing against its grid."""
+    if spec.task is None:
+        raise ValueError("the overview has no curves; use overview_data")
+    velocity = default_velocity(spec.task) if spec.velocity is None else spec.velocity
+    selection = select(frame, spec.task, velocity, spec.methods)
+    cells = expected_seeds(spec.grid)
+    methods = []
+    for method in spec.methods:
+        x, matrix, run_ids = curves(selection, method, spec.x)
+        runs = selection.runs.set_index("run_id") if run_ids else None
+        seeds = [int(runs.loc[r, "seed"]) for r in run_ids] if run_ids else []
+        complete = [bool(runs.loc[r, "complete"]) for r in run_ids] if run_ids else []
+        methods.append(MethodData(method, legend_name(method, spec.algo_label), x, matrix, run_ids, seeds, complete,
+                                  _expected_for(cells, spec.task, velocity, method)))
+    notes = list(selection.ignored)
+    if selection.schedule is not None:
+        failed = selection.runs[selection.runs["failed"] & ~selection.runs["complete"]]
+        notes += [f"run {r.run_id} ({r.method}, seed {r.seed}) failed at epoch {r.epochs_done} of {r.epochs_planned}"
+                  for r in failed.itertuples()]
+    return FigureData(spec, velocity, methods, selection, notes)
+
+
+def _footnote(parts: list[str], width: int = 120, limit: int = 4) -> str:
+    import textwrap
+
+    lines = [line for part in parts if part for line in textwrap.wrap(part, width)]
+    if len(lines) > limit:
+        lines = lines[: limit - 1] + ["... (the full list: `dherbench plot` output and REPORT.md)"]
+    return "\n".join(lines)
+
+
+def _x_label(data: FigureData) -> str:
+    if data.spec.x == "episodes":
+        return "training episodes"
+    frame = data.selection.frame if data.selection is not None else None
+    if frame is not None and not frame.empty and frame["episodes_per_epoch"].notna().any():
+        return f"epoch ({int(frame['episodes_per_epoch'].dropna().iloc[0])} training episodes each)"
+    return "epoch"
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_curves(data: FigureData, path: Path) -> None:
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=100)
+    title = data.spec.title + (" (partial)" if data.partial else "")
+    ax.set_title(title, fontsize=11)
+    ax.set_xlabel(_x_label(data))
+    ax.set_ylabel("test success rate")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3)
+    if data.empty:
+        ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.45")
+        ax.set_xlim(0, 1)
+    for m in data.methods:
+        if not m.run_ids:
+            continue
+        mean, low, high, count = stats.mean_band(m.matrix)
+        label = f"{m.legend} (n={len(m.run_ids)}" + (f" of {len(m.expected)})" if m.expected and
+                                                    len(m.expected) != len(m.run_ids) else ")")
+        color = METHOD_COLORS.get(m.method)
+        ax.plot(m.x, mean, color=color, label=label, lw=1.8, marker="o" if len(m.x) == 1 else None)
+        ax.fill_between(m.x, low, high, color=color, alpha=0.2, lw=0)
+    if not data.empty:
+        ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    note = _footnote([data.summary()] + data.notes)
+    lines = note.count("\n") + 1 if note else 0
+    if note:
+        fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
+    fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.115 + 0.028 * lines)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+@dataclass
+class OverviewData:
+    columns: list[tuple[str, float]]  # (task, velocity)
+    methods: list[str]
+    values: np.ndarray  # methods x columns: mean final success over complete runs (NaN: none)
+    counts: np.ndarray  # complete runs per cell
+    running: np.ndarray  # incomplete runs per cell
+    expected: np.ndarray  # seeds the full grid asks for per cell
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def partial(self) -> bool:
+        return bool(np.any(self.counts < self.expected))
+
+    @property
+    def empty(self) -> bool:
+        return not np.any(self.counts)
+
+
+def run_final_scores(curves_: list[np.ndarray]) -> np.ndarray:
+    return np.array([stats.final_score(c[~np.isnan(c)], FINAL_FRACTION) for c in curves_])
+
+
+def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
+    cells = expected_seeds(grid)
+    methods = list(METHODS)
+    columns = sorted({(t, v) for (t, _, v) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
+    if not frame.empty:
+        for task, velocity in frame[["task", "velocity"]].drop_duplicates().itertuples(index=False):
+            if not any(t == task and same_velocity(v, velocity) for t, v in columns):
+                columns.append((task, float(velocity)))
+    values = np.full((len(methods), len(columns)), np.nan)
+    counts = np.zeros_like(values, dtype=int)
+    running = np.zeros_like(counts)
+    expected = np.zeros_like(counts)
+    notes = []
+    for j, (task, velocity) in enumerate(columns):
+        selection = select(frame, task, velocity, methods)
+        notes += [f"{get_task(task).paper_name} v={velocity:g}: {line}" for line in selection.ignored]
+        for i, method in enumerate(methods):
+            expected[i, j] = len(_expected_for(cells, task, velocity, method))
+            _, matrix, run_ids = curves(selection, method)
+            if not run_ids:
+                continue
+            runs = selection.runs.set_index("run_id")
+            done = [matrix[k] for k, r in enumerate(run_ids) if bool(runs.loc[r, "complete"])]
+            counts[i, j] = len(done)
+            running[i, j] = len(run_ids) - len(done)
+            if done:
+                values[i, j] = float(np.mean(run_final_scores(done)))
+    return OverviewData(columns, methods, values, counts, running, expected, notes)
+
+
+def _task_order():
+    from ..environments import TASKS
+
+    return TASKS
+
+
+def plot_overview(data: OverviewData, path: Path) -> None:
+    plt = _figure()
+    n_rows, n_cols = len(data.methods), max(len(data.columns), 1)
+    fig, ax = plt.subplots(figsize=(max(6.4, 1.0 * n_cols + 2.4), 4.8), dpi=100)
+    title = FIGURES["overview"].title + (" (partial)" if data.partial else "")
+    ax.set_title(title, fontsize=10)
+    shown = np.ma.masked_invalid(data.values) if data.values.size else np.ma.masked_all((n_rows, n_cols))
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.88")
+    image = ax.imshow(shown, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
+    fig.colorbar(image, ax=ax, fraction=0.04, pad=0.02, label="final test success")
+    for i in range(n_rows):
+        for j in range(len(data.columns)):
+            value = data.values[i, j]
+            text = "-" if math.isnan(value) else f"{value:.2f}"
+            text += f"\nn={data.counts[i, j]}/{data.expected[i, j]}" if data.expected[i, j] else \
+                f"\nn={data.counts[i, j]}"
+            if data.running[i, j]:
+                text += f"\n+{data.running[i, j]} running"
+            dark = not math.isnan(value) and value < 0.6
+            ax.text(j, i, text, ha="center", va="center", fontsize=6.5, color="white" if dark else "0.15")
+    ax.set_yticks(range(n_rows))
+    ax.set_yticklabels([_row_label(m) for m in data.methods], fontsize=8)
+    ax.set_xticks(range(len(data.columns)))
+    ax.set_xticklabels([f"{get_task(t).paper_name}\nv={v:g}" for t, v in data.columns], fontsize=7)
+    if data.empty:
+        ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.35")
+    footer = (f"final success: mean over the last {FINAL_FRACTION:.0%} of epochs of complete runs; n = complete / "
+              "expected seeds; grey: no complete run. DDPG on the robotic tasks, DQN on Dy-Snake.")
+    fig.text(0.01, 0.01, footer, fontsize=6.5, color="0.3", va="bottom", ha="left", wrap=True)
+    fig.subplots_adjust(left=0.2, right=0.95, top=0.92, bottom=0.16)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _row_label(method: str) -> str:
+    a, b = legend_name(method, "ddpg"), legend_name(method, "dqn")
+    return a if a == b else f"{a} / {b}"
+
+
+@dataclass
+class FigureResult:
+    id: str
+    path: Path
+    partial: bool
+    empty: bool
+    missing: list[str]
+    notes: list[str]
+
+
+def plot_figure(frame: pd.DataFrame, figure_id: str, out_dir: str | Path, fmt: str = "png") -> FigureResult:
+    """Draw one figure from a loaded frame into ``out_dir/fig<id>.<fmt>``."""
+    spec, fmt = get_figure(figure_id), check_format(fmt)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"fig{spec.id}.{fmt}"
+    if spec.task is None:
+        data = overview_data(frame, spec.grid)
+        plot_overview(data, path)
+        missing = []
+        for i, method in enumerate(data.methods):
+            short = data.counts[i] < data.expected[i]
+            if short.any():
+                missing.append(f"{_row_label(method)}: {int(short.sum())} of {int((data.expected[i] > 0).sum())} "
+                               f"cells short of complete seeds ({int((data.expected[i] - data.counts[i])[short].sum())}"
+                               f" of {int(data.expected[i].sum())} runs not complete)")
+        return FigureResult(spec.id, path, data.partial, data.empty, missing, data.notes)
+    data = figure_data(frame, spec)
+    plot_curves(data, path)
+    return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes)
+
+
+def make_figures(results_dir: str | Path, figure_ids=None, fmt: str = "png", frame: pd.DataFrame | None = None
+                 ) -> list[FigureResult]:
+    """Draw figures (default: all) from ``<results>/runs`` into ``<results>/figures``."""
+    ids = list(figure_ids) if figure_ids else list(FIGURES)
+    for figure_id in ids:
+        get_figure(figure_id)  # fail on a bad id before drawing anything
+    check_format(fmt)
+    frame = load(results_dir) if frame is None else frame
+    out_dir = Path(results_dir) / "figures"
+    return [plot_figure(frame, figure_id, out_dir, fmt) for figure_id in ids]

@@ -1,0 +1,256 @@
+"""Figures, report and policy videos from synthetic stored runs (nothing is trained beyond 50 DQN steps)."""
+
+import json
+import os
+
+import imageio.v3 as iio
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from dherbench.analysis import FIGURES, load, make_figures, render_run, write_report
+from dherbench.analysis import stats
+from dherbench.analysis.figures import METHOD_COLORS, figure_data
+from dherbench.analysis.report import evaluate_claims
+from dherbench.cli import app
+from dherbench.experiment import store
+from dherbench.experiment.config import RunConfig
+
+EPOCHS = 10
+
+
+def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None):
+    """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve``."""
+    config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
+                       episodes_per_epoch=episodes_per_epoch).resolved()
+    folder = store.run_dir(root, config.run_id)
+    store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
+    rows = [{
+        "run_id": config.run_id, "task": config.task, "method": method, "algo": config.algo,
+        "velocity": float(config.velocity), "seed": seed, "epoch": e, "episodes": (e + 1) * config.episodes_per_epoch,
+        "env_steps": (e + 1) * config.episodes_per_epoch * 50, "updates": e, "train_success_rate": float(s),
+        "test_success_rate": float(s), "test_final_success_rate": float(s), "test_final_distance": 0.1,
+        "critic_loss": 0.0, "actor_loss": 0.0, "q_mean": -1.0, "dher_matches": 0, "dher_matches_found": 0,
+        "dher_assembled_fraction": 0.0, "train_s": 1.0, "wall_s": 1.0, "n_envs": 2, "checkpoint_s": 0.0,
+    } for e, s in enumerate(curve)]
+    store.write_metrics(folder / "metrics.parquet", rows)
+    return config.run_id
+
+
+def rising(top, speed, seed, n=EPOCHS, noise=0.03):
+    """A learning curve that rises towards ``top``; ``speed`` = epochs to get most of the way."""
+    rng = np.random.default_rng(seed)
+    x = np.arange(1, n + 1)
+    return np.clip(top * (1 - np.exp(-x / speed)) + rng.normal(0, noise, n), 0, 1)
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    """Figures 3a-3c and 5 with 5 seeds each and known answers; figures 4, 6, 7 have no runs.
+
+    Claim 1 (DHER beats every baseline on 3a-3c): supported. Claim 2 (DDPG > DDPG+HER): the two overlap,
+    inconclusive. Claim 3 (dense rewards < 0.5): supported. Claim 4 (DHER faster on 3a, 3b than 3c): supported.
+    Claim 5: no data (figure 4). Claim 6: DHER at 0.016 is made *better* than at 0.011: contradicted.
+    """
+    root = tmp_path_factory.mktemp("results")
+    levels = {"plain": 0.12, "her": 0.11, "dense": 0.05, "dense2": 0.06}
+    for task in ("dy-reaching", "dy-circling", "dy-pushing"):
+        for seed in range(5):
+            speed = 1.5 if task != "dy-pushing" else 6.0
+            top = 0.8 if task != "dy-pushing" else 0.7
+            write_run(root, task, "dher", seed, rising(top, speed, seed), velocity=0.011)
+            for k, (method, level) in enumerate(levels.items()):
+                write_run(root, task, method, seed, rising(level, 2.0, 100 * k + seed, noise=0.05), velocity=0.011)
+    for seed in range(5):
+        write_run(root, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed, noise=0.0), velocity=0.016)
+        write_run(root, "dy-reaching", "plain", seed, np.zeros(EPOCHS), velocity=0.016)
+        write_run(root, "dy-reaching", "her", seed, np.zeros(EPOCHS), velocity=0.016)
+    return root
+
+
+def _variance(path):
+    image = iio.imread(path).astype(float)
+    return float(image[..., :3].std())
+
+
+def _has_colour(path, hex_colour, tolerance=12):
+    image = iio.imread(path)[..., :3].astype(int)
+    rgb = np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)])
+    return bool((np.abs(image - rgb).max(axis=-1) <= tolerance).sum() > 50)
+
+
+# --- loading --------------------------------------------------------------------------------------------------
+
+
+def test_load_joins_config_and_skips_unreadable_files_without_touching_them(tmp_path):
+    good = write_run(tmp_path, "dy-reaching", "dher", 0, [0.1, 0.5, 0.9], epochs=3)
+    partial = write_run(tmp_path, "dy-reaching", "her", 0, [0.0, 0.1], epochs=3)
+    bad = tmp_path / "runs" / "deadbeef0000"
+    bad.mkdir()
+    (bad / "config.json").write_text("{}")
+    (bad / "metrics.parquet").write_bytes(b"PAR1 truncated")
+    (tmp_path / "runs" / "notstarted00").mkdir()
+    (tmp_path / "runs" / "notstarted00" / "config.json").write_text("{}")
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+
+    frame = load(tmp_path)
+
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+    assert set(frame["run_id"]) == {good, partial} and len(frame) == 5
+    runs = frame.drop_duplicates("run_id").set_index("run_id")
+    assert runs.loc[good, "complete"] and not runs.loc[partial, "complete"]
+    assert runs.loc[good, "epochs_planned"] == 3 and runs.loc[good, "episodes_per_epoch"] == 100
+    assert len(frame.attrs["skipped"]) == 1 and "deadbeef0000" in frame.attrs["skipped"][0]
+    assert load(tmp_path / "nothing-here").empty
+
+
+# --- statistics -----------------------------------------------------------------------------------------------
+
+
+def test_statistics_on_known_samples():
+    assert stats.mean([0.2, 0.2, 0.2]).format() == "0.20 [0.20, 0.20]"
+    one = stats.mean([0.7])
+    assert one.value == 0.7 and not one.has_ci
+    wide = stats.mean([0.0, 1.0, 0.0, 1.0])
+    assert wide.low < 0.5 < wide.high
+    diff = stats.pooled_difference([([0.9, 1.0, 0.95], [0.0, 0.1, 0.05]), ([0.8, 0.9], [0.1, 0.2])])
+    assert diff.value == pytest.approx(np.mean([0.95 - 0.05, 0.85 - 0.15])) and diff.low > 0.5
+    assert stats.probability_of_improvement([([1.0, 0.9], [0.1, 0.2, 0.0])]).value == 1.0
+    assert stats.probability_of_improvement([([0.5, 0.5], [0.5, 0.5])]).value == 0.5
+    assert stats.iqm([0.0, 0.5, 0.5, 0.5, 1.0]).value == pytest.approx(0.5)
+    assert stats.final_score(np.arange(20) / 19, 0.1) == pytest.approx((18 / 19 + 1) / 2)
+    assert stats.normalised_auc([1, 2, 3], [1, 1, 1]) == 1.0 and stats.normalised_auc([1, 3], [0, 1]) == 0.5
+    mean, low, high, count = stats.mean_band(np.array([[0.0, 0.2, 1.0], [0.2, 0.4, np.nan]]))
+    assert list(count) == [2, 2, 1] and mean[2] == 1.0 and np.isnan(low[2]) and low[0] <= mean[0] <= high[0]
+
+
+# --- verdicts, report -----------------------------------------------------------------------------------------
+
+
+def test_verdicts_match_the_known_answers(synthetic):
+    frame = load(synthetic)
+    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task}
+    verdicts = {c.claim.number: c for c in evaluate_claims(figures)}
+    assert verdicts[1].verdict == "supported"  # clear win
+    assert verdicts[2].verdict == "inconclusive" and not verdicts[2].tests[0].missing  # overlap
+    assert verdicts[3].verdict == "supported"
+    assert verdicts[4].verdict == "supported"
+    assert verdicts[5].headline.startswith("inconclusive (no data: fewer than 2 complete seeds in fig 4 (DHER)")
+    assert verdicts[6].verdict == "contradicted"  # clear loss: DHER at 0.016 beats DHER at 0.011
+    by_label = {t.test.label: t.verdict for t in verdicts[6].tests}
+    assert by_label["fig 5: DDPG AUC < 0.05"] == "supported"
+    assert verdicts[7].headline.startswith("inconclusive (no data") and "fig 6 (DHER" in verdicts[7].headline
+
+
+def test_report_lists_scores_claims_versions_and_links(synthetic):
+    result = write_report(synthetic)
+    text = result.path.read_text()
+    assert result.path == synthetic / "REPORT.md"
+    for fid in FIGURES:
+        assert f"](figures/fig{fid}.png)" in text and (synthetic / "figures" / f"fig{fid}.png").exists()
+    for package in ("dherbench", "torch", "stable-baselines3", "gymnasium", "gymnasium-robotics", "mujoco", "numpy"):
+        assert f"| {package} |" in text
+    assert "commit `" in text and "Verdict rule" in text and "last 10% of its epochs" in text
+    assert text.count("**Verdict: ") == 8 and "**Verdict: contradicted.**" in text
+    assert "| DHER | 5 / 5 |" in text  # a figure table row: seeds complete / expected
+    assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
+
+
+# --- figures --------------------------------------------------------------------------------------------------
+
+
+def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
+    drawn = {f.id: f for f in make_figures(synthetic, fmt="png")}
+    assert set(drawn) == set(FIGURES)
+    for figure in drawn.values():
+        assert figure.path.parent == synthetic / "figures" and _variance(figure.path) > 10
+    assert not drawn["3a"].partial and not drawn["3a"].empty and drawn["4"].empty
+    for fid in ("3a", "3c", "5"):
+        assert _has_colour(drawn[fid].path, METHOD_COLORS["dher"])
+    assert _has_colour(drawn["3b"].path, METHOD_COLORS["dense2"])
+    svg = make_figures(synthetic, ["3b"], fmt="svg")[0].path
+    assert svg.suffix == ".svg" and svg.read_text().lstrip().startswith("<?xml")
+
+
+def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
+    for seed in range(3):
+        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.6, 3.0, seed), velocity=0.011)
+    write_run(tmp_path, "dy-pushing", "her", 0, [0.0, 0.1, 0.0], velocity=0.011)  # in progress: 3 of 10 epochs
+    write_run(tmp_path, "dy-pushing", "plain", 0, [0.0] * 2, velocity=0.011, epochs=2)  # another schedule
+    [figure] = make_figures(tmp_path, ["3c"])
+    assert figure.partial and not figure.empty and _variance(figure.path) > 10
+    assert "DHER: 2 of 5 seeds missing (seeds 3-4)" in figure.missing
+    assert "DDPG+HER: 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
+    assert "DDPG (dense): 5 of 5 seeds missing" in figure.missing
+    assert any("another schedule" in note for note in figure.notes)
+    result = CliRunner().invoke(app, ["plot", "3c", "--results", str(tmp_path)])
+    assert result.exit_code == 0 and "partial" in result.output and "seeds missing" in result.output
+
+
+def test_empty_results_plot_no_data_without_crashing(tmp_path):
+    drawn = make_figures(tmp_path / "empty")
+    assert all(f.empty and f.path.exists() and _variance(f.path) > 5 for f in drawn)
+    result = CliRunner().invoke(app, ["report", "--results", str(tmp_path / "empty")])
+    assert result.exit_code == 0 and "claim 8: inconclusive (no data" in result.output
+
+
+@pytest.mark.parametrize("args, message", [
+    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3c, 4, 5, 6, 7, overview"),
+    (["plot", "--format", "jpg"], "unknown format 'jpg'; choose one of png, pdf, svg"),
+    (["render", "nosuchrun"], "no run 'nosuchrun' under"),
+])
+def test_cli_errors_are_one_line_with_exit_code_2(tmp_path, args, message):
+    result = CliRunner().invoke(app, [*args, "--results", str(tmp_path)])
+    assert result.exit_code == 2 and message in result.output and result.output.count("\n") <= 2
+    assert not (tmp_path / "figures").exists()
+
+
+# --- render ---------------------------------------------------------------------------------------------------
+
+
+def _fake_finished_run(root, task, model, normalizer=None, **env_kwargs):
+    config = RunConfig(task, "plain", epochs=1, env_kwargs=tuple(sorted(env_kwargs.items()))).resolved()
+    folder = store.run_dir(root, config.run_id)
+    store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
+    model.save(folder / "model.zip")
+    if normalizer is not None:
+        normalizer.save(str(folder / "normalizer.pkl"))
+    return config.run_id
+
+
+def test_render_snake_policy_gif(tmp_path):
+    from dherbench.baselines.methods import ALGOS
+    from dherbench.environments import make_env
+
+    model = ALGOS["dqn"].cls("MultiInputPolicy", make_env("dy-snake", width=8, height=8), learning_starts=10,
+                             buffer_size=1000, policy_kwargs={"net_arch": [8]}, device="cpu", seed=0)
+    model.learn(50)
+    run_id = _fake_finished_run(tmp_path, "dy-snake", model, width=8, height=8)
+    out = tmp_path / "videos" / "snake.gif"
+    result = CliRunner().invoke(app, ["render", run_id[:6], "--results", str(tmp_path), "--episodes", "1",
+                                      "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] >= 2 and frames.shape[1] >= 64 and frames.std() > 10
+    assert any(not np.array_equal(frames[0], f) for f in frames[1:])  # the food moves
+    assert not (tmp_path / "runs" / run_id / "policy.gif").exists()
+    default = render_run(tmp_path, run_id, episodes=1)
+    assert default.path == tmp_path / "runs" / run_id / "policy.gif" and default.bytes < 600_000
+
+
+def test_render_fetch_policy_with_normalizer(tmp_path):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from dherbench.baselines.methods import ALGOS
+    from dherbench.environments import make_env
+
+    env = VecNormalize(DummyVecEnv([lambda: make_env("dy-reaching")]), norm_reward=False, clip_obs=5.0)
+    model = ALGOS["ddpg"].cls("MultiInputPolicy", env, buffer_size=100, policy_kwargs={"net_arch": [16]},
+                              device="cpu", seed=0)
+    run_id = _fake_finished_run(tmp_path, "dy-reaching", model, normalizer=env)
+    result = render_run(tmp_path, run_id, episodes=1, out=tmp_path / "reach.gif", size=96)
+    frames = iio.imread(result.path, index=None)
+    assert result.episodes == 1 and frames.shape[1:3] == (96, 96) and frames.std() > 10
+    assert 2 <= len(frames) <= result.frames  # the encoder merges the held last frames into one
