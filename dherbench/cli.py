@@ -71,10 +71,12 @@ def train(
     hp: list[str] = typer.Option(None, "--hp", help="hyperparameter override NAME=VALUE (repeatable)"),
     env: list[str] = typer.Option(None, "--env", help="task parameter NAME=VALUE (repeatable)"),
     out: Path = typer.Option(Path("results"), help="results folder"),
+    force: bool = typer.Option(False, help="retrain even if this run is already finished"),
 ) -> None:
-    """Train one run; writes <out>/runs/<run_id>/{config.json, metrics.parquet}."""
+    """Train one run (resuming it if it was interrupted); writes <out>/runs/<run_id>/."""
     from .experiment.config import RunConfig
-    from .experiment.train import train as train_run
+    from .experiment.plan import check_writable
+    from .experiment.runner import run_one
 
     try:
         config = RunConfig(
@@ -82,6 +84,7 @@ def train(
             episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
             hyperparameters=_parse_overrides(hp, "hyperparameter"), env_kwargs=_parse_overrides(env, "task"),
         ).resolved()
+        check_writable(out)
     except ValueError as error:
         _fail(str(error))
     console.print(f"run {config.run_id}: {config.task} / {config.method} ({config.algo}), velocity "
@@ -101,10 +104,13 @@ def train(
                 f"{rate:.0f} steps/s")
             bar.advance(job)
 
-        try:
-            train_run(config, out=out, on_epoch=report)
-        except ValueError as error:
-            _fail(str(error))
+        result = run_one(config.to_dict(), str(out), force=force, on_epoch=report)
+    if result["status"] == "skipped":
+        console.print("already finished; nothing to do (--force retrains it)")
+    elif result["status"] != "done":
+        console.print(f"[red]{result['status']}[/red]: {result['error']} "
+                      f"(traceback in {out}/runs/{config.run_id}/failed.json)" if result["error"] else result["status"])
+        raise typer.Exit(1)
 
 
 def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):

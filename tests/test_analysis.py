@@ -219,6 +219,19 @@ def _fake_finished_run(root, task, model, normalizer=None, **env_kwargs):
     return config.run_id
 
 
+def test_render_finds_runs_by_unique_prefix_only(tmp_path):
+    from dherbench.analysis import find_run
+
+    a = write_run(tmp_path, "dy-snake", "dher", 0, [0.5])
+    for twin in (a[:4] + "x" * 8, a[:4] + "y" * 8):
+        (tmp_path / "runs" / twin).mkdir()
+    assert find_run(tmp_path, a).name == a and find_run(tmp_path, a[:5]).name == a
+    with pytest.raises(ValueError, match=f"run prefix '{a[:4]}' matches 3 runs"):
+        find_run(tmp_path, a[:4])
+    with pytest.raises(ValueError, match="has no model.zip: only finished runs keep their policy"):
+        render_run(tmp_path, a)
+
+
 def test_render_snake_policy_gif(tmp_path):
     from dherbench.baselines.methods import ALGOS
     from dherbench.environments import make_env

@@ -234,7 +234,7 @@ def _figure():
 def plot_curves(data: FigureData, path: Path) -> None:
     plt = _figure()
     fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=100)
-    title = data.spec.title + (" (partial)" if data.partial else "")
+    title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
     ax.set_title(title, fontsize=11)
     ax.set_xlabel(_x_label(data))
     ax.set_ylabel("test success rate")
@@ -258,7 +258,7 @@ def plot_curves(data: FigureData, path: Path) -> None:
     lines = note.count("\n") + 1 if note else 0
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
-    fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.115 + 0.028 * lines)
+    fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.12 + 0.03 * lines)
     fig.savefig(path)
     plt.close(fig)
 
@@ -292,7 +292,7 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     columns = sorted({(t, v) for (t, _, v) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
     if not frame.empty:
         for task, velocity in frame[["task", "velocity"]].drop_duplicates().itertuples(index=False):
-            if not any(t == task and same_velocity(v, velocity) for t, v in columns):
+            if task in _task_order() and not any(t == task and same_velocity(v, velocity) for t, v in columns):
                 columns.append((task, float(velocity)))
     values = np.full((len(methods), len(columns)), np.nan)
     counts = np.zeros_like(values, dtype=int)
@@ -326,7 +326,7 @@ def plot_overview(data: OverviewData, path: Path) -> None:
     plt = _figure()
     n_rows, n_cols = len(data.methods), max(len(data.columns), 1)
     fig, ax = plt.subplots(figsize=(max(6.4, 1.0 * n_cols + 2.4), 4.8), dpi=100)
-    title = FIGURES["overview"].title + (" (partial)" if data.partial else "")
+    title = FIGURES["overview"].title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
     ax.set_title(title, fontsize=10)
     shown = np.ma.masked_invalid(data.values) if data.values.size else np.ma.masked_all((n_rows, n_cols))
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.88")

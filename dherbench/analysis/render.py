@@ -1,7 +1,7 @@
 """A finished run's policy as a small GIF: deterministic episodes rendered offscreen.
 
-The run's ``model.zip`` is loaded with its algorithm's class (config.json's
-"algo"); for normalised algorithms ``normalizer.pkl`` (a saved VecNormalize)
+The policy network in the run's ``model.zip`` is rebuilt (config.json's "algo"
+names the algorithm); for normalised algorithms ``normalizer.pkl`` (a saved VecNormalize)
 normalises the observations, with its statistics frozen. The task is built
 from the run's own config (velocity, task parameters), rendered as rgb_array
 frames (MuJoCo offscreen through EGL unless MUJOCO_GL says otherwise; Dy-Snake
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,9 @@ from ..experiment import store
 DEFAULT_NAME = "policy.gif"
 FPS = 12  # about real time for Fetch (20 substeps x 2 ms = 0.04 s a step, shown at 1/12 s)
 HOLD = 4  # frames the last image of an episode is held, so the outcome can be seen
+# Closer than gymnasium-robotics' default (distance 2.5), looking across the table so the
+# goal's path along +y runs left to right and the goal stays visible at 240 x 240.
+FETCH_CAMERA = {"distance": 1.5, "azimuth": 160.0, "elevation": -30.0, "lookat": np.array([1.3, 0.75, 0.5])}
 
 
 @dataclass
@@ -53,19 +57,33 @@ def find_run(results_dir: str | Path, run: str) -> Path:
 
 
 def _load_policy(folder: Path, env):
+    """The trained policy network of ``model.zip`` and the frozen VecNormalize of ``normalizer.pkl`` (if any).
+
+    Only the policy is rebuilt (SB3's ``load_from_zip_file``, the first step of
+    ``ALGOS[algo].cls.load``): the full ``.load`` would also rebuild the
+    1e6-transition replay buffer, and SB3's HER buffers refuse to load without
+    a training env.
+    """
+    from stable_baselines3.common.save_util import load_from_zip_file
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from ..baselines.methods import get_algo
 
     config = json.loads((folder / "config.json").read_text())
-    algo = get_algo(config.get("algo") or ("dqn" if config.get("task") == "dy-snake" else "ddpg"))
-    model = algo.cls.load(folder / "model.zip", device="cpu")
+    get_algo(config.get("algo") or ("dqn" if config.get("task") == "dy-snake" else "ddpg"))  # a known algorithm
+    data, params, _ = load_from_zip_file(folder / "model.zip", device="cpu", print_system_info=False)
+    if not data or "policy" not in (params or {}):
+        raise ValueError(f"run {folder.name}: model.zip holds no policy")
+    policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0,
+                                  **data.get("policy_kwargs", {}))
+    policy.load_state_dict(params["policy"])
+    policy.set_training_mode(False)
     normalizer = None
     if (folder / "normalizer.pkl").exists():
         normalizer = VecNormalize.load(str(folder / "normalizer.pkl"), DummyVecEnv([lambda: env]))
         normalizer.training = False
         normalizer.norm_reward = False
-    return config, model, normalizer
+    return config, policy, normalizer
 
 
 def _make_env(config: dict, size: int):
@@ -79,6 +97,7 @@ def _make_env(config: dict, size: int):
         os.environ.setdefault("MUJOCO_GL", "egl")  # read when the first renderer is made
         kwargs.setdefault("width", size)
         kwargs.setdefault("height", size)
+        kwargs.setdefault("default_camera_config", FETCH_CAMERA)
     return make_env(spec.name, render_mode="rgb_array", **kwargs)
 
 
@@ -95,8 +114,8 @@ def _encode(frames: list[np.ndarray], fps: float) -> bytes:
     return buffer.getvalue()
 
 
-def rollout(model, env, normalizer, episodes: int, seed: int, size: int) -> tuple[list[list[np.ndarray]], int]:
-    """Deterministic episodes; per episode its frames (reset, then every step). Returns (episodes' frames, successes)."""
+def rollout(policy, env, normalizer, episodes: int, seed: int, size: int) -> tuple[list[list[np.ndarray]], int]:
+    """Deterministic episodes: (per episode its frames, reset then every step; episodes that succeeded)."""
     from gymnasium.spaces import Discrete
 
     discrete = isinstance(env.action_space, Discrete)
@@ -107,7 +126,7 @@ def rollout(model, env, normalizer, episodes: int, seed: int, size: int) -> tupl
         done, hit = False, False
         while not done:
             policy_obs = normalizer.normalize_obs(obs) if normalizer is not None else obs
-            action, _ = model.predict(policy_obs, deterministic=True)
+            action, _ = policy.predict(policy_obs, deterministic=True)
             if discrete:
                 action = int(np.asarray(action).reshape(-1)[0])
             obs, _, terminated, truncated, info = env.step(action)
@@ -137,11 +156,11 @@ def render_run(results_dir: str | Path, run: str, episodes: int = 3, out: str | 
                          f"(see `dherbench status --out {results_dir}`)")
     env = _make_env(config, size)
     try:
-        config, model, normalizer = _load_policy(folder, env)
-        per_episode, successes = rollout(model, env, normalizer, episodes, seed, size)
+        config, policy, normalizer = _load_policy(folder, env)
+        per_episode, successes = rollout(policy, env, normalizer, episodes, seed, size)
     finally:
         env.close()
-    stride, data, kept = 1, b"", []
+    stride = 1
     while True:
         kept = []
         for frames in per_episode:
@@ -152,7 +171,8 @@ def render_run(results_dir: str | Path, run: str, episodes: int = 3, out: str | 
         data = _encode(kept, FPS / stride)
         if len(data) <= max_bytes or len(per_episode[0]) // stride <= 4:
             break
-        stride *= 2
+        # the size is about proportional to the frames kept: jump to the stride that should fit
+        stride *= 2 ** max(1, math.ceil(math.log2(len(data) / max_bytes)))
     path = Path(out) if out is not None else folder / DEFAULT_NAME
     store.atomic_write(path, lambda tmp: tmp.write_bytes(data))
     return RenderResult(path, folder.name, episodes, successes, len(kept), stride, len(data))

@@ -79,7 +79,7 @@ def run_state(config: RunConfig, out: str | Path) -> RunState:
     return RunState(config.run_id, state, rows, config.epochs, cpu, detail)
 
 
-def run_one(config_dict: dict, out: str, force: bool = False) -> dict:
+def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None) -> dict:
     """Train one run to completion if it needs it. Returns {run_id, status, seconds, error}.
 
     Takes a plain dict (it crosses process, Ray and Slurm boundaries). A corrupt
@@ -106,7 +106,7 @@ def run_one(config_dict: dict, out: str, force: bool = False) -> dict:
                 (folder / name).unlink(missing_ok=True)
         (folder / FAILED).unlink(missing_ok=True)
         try:
-            train(config, out=out)
+            train(config, out=out, on_epoch=on_epoch)
         except Exception as error:  # recorded, not raised: the grid goes on
             store.write_json(folder / FAILED, {"run_id": config.run_id, "error": f"{type(error).__name__}: {error}",
                                                "traceback": traceback.format_exc()})

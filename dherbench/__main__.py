@@ -1,0 +1,5 @@
+"""`python -m dherbench` is the `dherbench` command."""
+
+from .cli import app
+
+app()
