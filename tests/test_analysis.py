@@ -52,6 +52,8 @@ def synthetic(tmp_path_factory):
     Claim 1 (DHER beats every baseline on 3a-3c): supported. Claim 2 (DDPG > DDPG+HER): the two overlap,
     inconclusive. Claim 3 (dense rewards < 0.5): supported. Claim 4 (DHER faster on 3a, 3b than 3c): supported.
     Claim 5: no data (figure 4). Claim 6: DHER at 0.016 is made *better* than at 0.011: contradicted.
+    Figure 7 (Dy-Snake, 3 seeds, 20 epochs of 20 episodes): HER+ and DHER learn fast, DQN slowly (claim 8's early
+    tests supported), DHER and HER+ overlap (its last test, and so the claim, inconclusive).
     """
     root = tmp_path_factory.mktemp("results")
     levels = {"plain": 0.12, "her": 0.11, "dense": 0.05, "dense2": 0.06}
@@ -66,6 +68,10 @@ def synthetic(tmp_path_factory):
         write_run(root, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed, noise=0.0), velocity=0.016)
         write_run(root, "dy-reaching", "plain", seed, np.zeros(EPOCHS), velocity=0.016)
         write_run(root, "dy-reaching", "her", seed, np.zeros(EPOCHS), velocity=0.016)
+    for seed in range(3):
+        for k, (method, speed) in enumerate({"plain": 12.0, "herplus": 2.0, "dher": 1.8}.items()):
+            write_run(root, "dy-snake", method, seed, rising(1.0, speed, 10 * k + seed, n=20, noise=0.04), epochs=20,
+                      episodes_per_epoch=20)
     return root
 
 
@@ -141,6 +147,8 @@ def test_verdicts_match_the_known_answers(synthetic):
     by_label = {t.test.label: t.verdict for t in verdicts[6].tests}
     assert by_label["fig 5: DDPG AUC < 0.05"] == "supported"
     assert verdicts[7].headline.startswith("inconclusive (no data") and "fig 6 (DHER" in verdicts[7].headline
+    assert [t.verdict for t in verdicts[8].tests] == ["supported", "supported", "inconclusive"]
+    assert verdicts[8].headline == "inconclusive"
 
 
 def test_report_lists_scores_claims_versions_and_links(synthetic):
@@ -166,6 +174,7 @@ def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
     for figure in drawn.values():
         assert figure.path.parent == synthetic / "figures" and _variance(figure.path) > 10
     assert not drawn["3a"].partial and not drawn["3a"].empty and drawn["4"].empty
+    assert drawn["7"].partial and "DQN: 2 of 5 seeds missing (seeds 3-4)" in drawn["7"].missing
     for fid in ("3a", "3c", "5"):
         assert _has_colour(drawn[fid].path, METHOD_COLORS["dher"])
     assert _has_colour(drawn["3b"].path, METHOD_COLORS["dense2"])

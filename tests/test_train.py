@@ -40,7 +40,7 @@ def test_every_method_runs_on_every_task(task, method, tmp_path):
 
 @pytest.mark.parametrize("task, method", [("dy-reaching", "dher"), ("dy-snake", "dher"), ("dy-circling", "herplus")])
 def test_same_seed_same_metrics(task, method, tmp_path):
-    timing = {"wall_s", "train_s"}
+    timing = {"wall_s", "train_s", "checkpoint_s"}
     a = [{k: v for k, v in r.items() if k not in timing} for r in train(_tiny(task, method, epochs=2), tmp_path / "a")]
     b = [{k: v for k, v in r.items() if k not in timing} for r in train(_tiny(task, method, epochs=2), tmp_path / "b")]
     assert pd.DataFrame(a).equals(pd.DataFrame(b))

@@ -242,7 +242,7 @@ def plot_curves(data: FigureData, path: Path) -> None:
     ax.grid(alpha=0.3)
     if data.empty:
         ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.45")
-        ax.set_xlim(0, 1)
+        ax.set_xticks([])
     for m in data.methods:
         if not m.run_ids:
             continue

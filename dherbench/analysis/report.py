@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..experiment import store
+from ..baselines.methods import METHODS
 from . import stats
 from .figures import FIGURES, FINAL_FRACTION, FigureData, figure_data, make_figures
 from .load import load
@@ -65,6 +66,14 @@ class Claim:
     reading: str  # how the claim was turned into tests
 
 
+def _d(method: str) -> str:
+    return METHODS[method].legend("ddpg")
+
+
+def _q(method: str) -> str:
+    return METHODS[method].legend("dqn")
+
+
 def _cells(figures, method):
     return tuple((f, method) for f in figures)
 
@@ -73,7 +82,7 @@ ROBOT = ("3a", "3b", "3c")
 CLAIMS: tuple[Claim, ...] = (
     Claim(1, "Fig. 3: DHER outperforms all baselines on the three robotic tasks; the baselines do not catch up "
              "after thousands of iterations.",
-          tuple(Test(f"{f}: DHER > {b}", "greater", "final", ((f, "dher"),), ((f, b),))
+          tuple(Test(f"{f}: DHER > {_d(b)}", "greater", "final", ((f, "dher"),), ((f, b),))
                 for f in ROBOT for b in ("plain", "her", "dense", "dense2")),
           "final success of DHER above each baseline's, on each of the three tasks (12 tests; "
           "final success because the claim is about where training ends)."),
@@ -81,7 +90,7 @@ CLAIMS: tuple[Claim, ...] = (
           (Test("3a-3c pooled: DDPG > DDPG+HER", "greater", "final", _cells(ROBOT, "plain"), _cells(ROBOT, "her")),),
           "final success of DDPG minus DDPG+HER, averaged over the three tasks (seeds resampled within each task)."),
     Claim(3, "Dense and dense-2 rewards do not work well.",
-          tuple(Test(f"{f}: {m} < {WORKS}", "below", "final", ((f, m),), threshold=WORKS)
+          tuple(Test(f"{f}: {_d(m)} < {WORKS}", "below", "final", ((f, m),), threshold=WORKS)
                 for f in ROBOT for m in ("dense", "dense2")),
           f"final success of DDPG (dense) and DDPG (dense-2) below {WORKS} (\"works well\": at least half the test "
           "episodes succeed) on each robotic task."),
@@ -104,7 +113,7 @@ CLAIMS: tuple[Claim, ...] = (
           f"training (AUC) below {ZERO}."),
     Claim(7, "Dy-Snake: DHER best; DQN better than DQN+HER; HER fails; DQN approaches DHER around 800 episodes; "
              "dense rewards help early but not in the long run.",
-          tuple(Test(f"AUC: DHER > {b}", "greater", "auc", (("6", "dher"),), (("6", b),))
+          tuple(Test(f"AUC: DHER > {_q(b)}", "greater", "auc", (("6", "dher"),), (("6", b),))
                 for b in ("plain", "her", "dense", "dense2")) + (
               Test("final: DQN > DQN+HER", "greater", "final", (("6", "plain"),), (("6", "her"),)),
               Test(f"final: DQN+HER < {WORKS}", "below", "final", (("6", "her"),), threshold=WORKS),
