@@ -18,14 +18,17 @@ import numpy as np
 import torch as th
 import torch.nn.functional as F
 from stable_baselines3 import DDPG, DQN
+from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.utils import polyak_update
 
 
 class CompanionDDPG(DDPG):
     """DDPG as the companion code trains it (see module docstring)."""
 
-    def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True, **kwargs):
+    def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True,
+                 fast_update: bool = True, **kwargs):
         self.random_eps = float(random_eps)
+        self.fast_update = bool(fast_update)
         self.action_l2 = float(action_l2)
         self.clip_return = bool(clip_return)
         super().__init__(*args, **kwargs)
@@ -40,7 +43,80 @@ class CompanionDDPG(DDPG):
             action = self.policy.unscale_action(buffer_action)
         return action, buffer_action
 
+    def _fast_update_applies(self) -> bool:
+        """The fast update reads the observation features once per batch and shares them
+        between actor, critic and their targets; that is exact when every features
+        extractor is a parameter-free flatten/concatenate of the same observation space."""
+        extractors = [m.features_extractor for m in (self.actor, self.actor_target, self.critic, self.critic_target)]
+        return (
+            all(type(e) in (CombinedExtractor, FlattenExtractor) for e in extractors)
+            and all(not any(True for _ in e.parameters()) for e in extractors)
+            and len(self.critic.q_networks) == 1
+        )
+
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        if self.fast_update and self._fast_update_applies():
+            return self._train_fast(gradient_steps, batch_size)
+        return self._train_reference(gradient_steps, batch_size)
+
+    def _train_fast(self, gradient_steps: int, batch_size: int) -> None:
+        """``_train_reference`` with the same float operations, less work around them (exact):
+
+        - the observation features (the flattened, concatenated Dict) are built once
+          per batch for obs and once for next_obs instead of once per network call;
+        - the actor loss is back-propagated into the actor's parameters only
+          (``backward(inputs=...)``); the reference also accumulates gradients into the
+          critic's parameters, which its next ``zero_grad`` throws away unused;
+        - losses are kept as tensors and read once at the end.
+        """
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        clip_low = -1.0 / (1.0 - self.gamma)
+        actor, critic = self.actor, self.critic
+        q_net, q_target = critic.q_networks[0], self.critic_target.q_networks[0]
+        actor_params = list(actor.parameters())
+        critic_losses, actor_losses = [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            features = actor.extract_features(data.observations, actor.features_extractor)
+            with th.no_grad():
+                next_features = self.actor_target.extract_features(data.next_observations,
+                                                                   self.actor_target.features_extractor)
+                next_actions = self.actor_target.mu(next_features)
+                next_q = q_target(th.cat([next_features, next_actions], dim=1))
+                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
+                if self.clip_return:
+                    target_q = target_q.clamp(clip_low, 0.0)
+            current_q = q_net(th.cat([features, data.actions], dim=1))
+            critic_loss = F.mse_loss(current_q, target_q)
+            critic.optimizer.zero_grad()
+            critic_loss.backward()
+            critic.optimizer.step()
+
+            pi = actor.mu(features)
+            actor_loss = -q_net(th.cat([features, pi], dim=1)).mean()
+            actor_loss = actor_loss + self.action_l2 * pi.pow(2).mean()
+            actor.optimizer.zero_grad()
+            actor_loss.backward(inputs=actor_params)
+            actor.optimizer.step()
+
+            critic_losses.append(critic_loss.detach())
+            actor_losses.append(actor_loss.detach())
+        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        self._log_train(critic_losses, actor_losses)
+
+    def _log_train(self, critic_losses, actor_losses) -> None:
+        # float32 losses to python floats, then the mean in float64: as ``.item()`` + np.mean
+        critic_losses = th.stack(critic_losses).tolist() if critic_losses else []
+        actor_losses = th.stack(actor_losses).tolist() if actor_losses else []
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
+        self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+
+    def _train_reference(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """The update written plainly through SB3's policy calls (the reference for the fast one)."""
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         clip_low = -1.0 / (1.0 - self.gamma)

@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
 from .dher_search import MatchIndex
+from .fast_buffer import FastHerReplayBuffer
 from .relabel import relabelled_dones, task_rewards, to_samples
 
 
-class DHERReplayBuffer(HerReplayBuffer):
+class DHERReplayBuffer(FastHerReplayBuffer):
     """Replay buffer with DHER's experience assembly, for any SB3 off-policy algorithm.
 
     :param distance_threshold: the task's success tolerance (0 on a grid).
@@ -70,6 +70,21 @@ class DHERReplayBuffer(HerReplayBuffer):
         self._current_success = np.zeros(self.n_envs, dtype=bool)
         self.assembled_drawn = 0
         self.samples_drawn = 0
+        self._ep_table = None  # episode id -> (start, env) as arrays; derived from self.episodes
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state["_ep_table"] = None  # derived; rebuilt from self.episodes after a restore
+        return state
+
+    def _episode_table(self) -> np.ndarray:
+        """(capacity, 2) int64: row id holds (start, env) of episode id (stale rows for dropped ids)."""
+        if self._ep_table is None:
+            table = np.zeros((max(self._next_id, 16), 2), dtype=np.int64)
+            for episode_id, (start, env_idx, _) in self.episodes.items():
+                table[episode_id] = (start, env_idx)
+            self._ep_table = table
+        return self._ep_table
 
     # storage -----------------------------------------------------------------
     def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
@@ -91,6 +106,12 @@ class DHERReplayBuffer(HerReplayBuffer):
         positions = (start + np.arange(length)) % self.buffer_size
         success = bool(self._current_success[env_idx])
         self.episodes[episode_id] = (start, env_idx, length)
+        if self._ep_table is not None:
+            if episode_id >= len(self._ep_table):
+                grown = np.zeros((2 * (episode_id + 1), 2), dtype=np.int64)
+                grown[: len(self._ep_table)] = self._ep_table
+                self._ep_table = grown
+            self._ep_table[episode_id] = (start, env_idx)
         self.index.add_episode(
             episode_id,
             self.next_observations["achieved_goal"][positions, env_idx],
@@ -114,6 +135,20 @@ class DHERReplayBuffer(HerReplayBuffer):
 
     # sampling ----------------------------------------------------------------
     def sample(self, batch_size: int, env=None) -> DictReplayBufferSamples:
+        if self.reference_sampling:
+            return self._reference_sample(batch_size, env)
+        matches = self.index.matches
+        n_assembled = int(self.future_p * (1.0 - self.recent_success_rate) * batch_size) if len(matches) else 0
+        self.samples_drawn += batch_size
+        self.assembled_drawn += n_assembled
+        real = self._real_raw(*self._draw(batch_size - n_assembled))
+        if n_assembled == 0:
+            return self._pack([real], env)
+        rows = matches[np.random.randint(len(matches), size=n_assembled)]
+        return self._pack([real, self.assemble(rows)], env)
+
+    def _reference_sample(self, batch_size: int, env=None) -> DictReplayBufferSamples:
+        """The unoptimised sampling (per-batch flatnonzero, per-part tensors); same batches."""
         matches = self.index.matches
         n_assembled = int(self.future_p * (1.0 - self.recent_success_rate) * batch_size) if len(matches) else 0
         self.samples_drawn += batch_size
@@ -141,8 +176,8 @@ class DHERReplayBuffer(HerReplayBuffer):
         Returns (obs, next_obs, actions, rewards, dones) as numpy arrays.
         """
         rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
-        ep_i = np.array([self.episodes[int(e)] for e in rows[:, 0]], dtype=np.int64).reshape(-1, 3)
-        ep_j = np.array([self.episodes[int(e)] for e in rows[:, 2]], dtype=np.int64).reshape(-1, 3)
+        table = self._episode_table()
+        ep_i, ep_j = table[rows[:, 0]], table[rows[:, 2]]  # (start, env) of each side's episode
         p, q = rows[:, 1], rows[:, 3]
         s = np.random.randint(0, np.minimum(p, q) + 1)
         pos_i, env_i = (ep_i[:, 0] + p - s) % self.buffer_size, ep_i[:, 1]

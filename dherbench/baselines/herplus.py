@@ -13,13 +13,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
+from .fast_buffer import FastHerReplayBuffer
 from .relabel import relabelled_dones, task_rewards, to_samples
 
 
-class HerPlusReplayBuffer(HerReplayBuffer):
+class HerPlusReplayBuffer(FastHerReplayBuffer):
     """A HerReplayBuffer whose virtual goals follow the task's law (strategy 'future').
 
     Usable as ``replay_buffer_class`` by any SB3 off-policy algorithm with a goal
@@ -62,7 +62,8 @@ class HerPlusReplayBuffer(HerReplayBuffer):
             next_goal[rows] = law.backward(end[rows], f[rows] - t[rows])
         return goal, next_goal
 
-    def _get_virtual_samples(self, batch_indices, env_indices, env=None) -> DictReplayBufferSamples:
+    def _virtual_raw(self, batch_indices, env_indices):
+        """Raw (unnormalised) relabelled transitions: obs, next_obs, actions, rewards, dones."""
         obs = {key: o[batch_indices, env_indices, :] for key, o in self.observations.items()}
         next_obs = {key: o[batch_indices, env_indices, :] for key, o in self.next_observations.items()}
         goal, next_goal = self.relabelled_goals(batch_indices, env_indices)
@@ -72,4 +73,8 @@ class HerPlusReplayBuffer(HerReplayBuffer):
         rewards = task_rewards(self, next_obs)
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
         dones = relabelled_dones(dones, rewards, self.terminal_on_success)
-        return to_samples(self, obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones, env)
+        return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones
+
+    def _get_virtual_samples(self, batch_indices, env_indices, env=None) -> DictReplayBufferSamples:
+        # the reference (stock SB3 sampling) path; the fast path packs ``_virtual_raw`` itself
+        return to_samples(self, *self._virtual_raw(batch_indices, env_indices), env=env)

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from stable_baselines3 import SAC, TD3, HerReplayBuffer
+from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.buffers import DictReplayBuffer
 
 from .algorithms import CompanionDDPG, CompanionDQN, RecordsTrainStats
 from .dher import DHERReplayBuffer
+from .fast_buffer import FastHerReplayBuffer
 from .herplus import HerPlusReplayBuffer
 
 
@@ -43,7 +44,8 @@ METHODS: dict[str, Method] = {
 # replay name -> (buffer class, keyword arguments); task-dependent ones are filled in by replay_kwargs
 REPLAYS = {
     "plain": (DictReplayBuffer, {}),
-    "her": (HerReplayBuffer, {"n_sampled_goal": 4, "goal_selection_strategy": "future"}),
+    # stock SB3 HER sampling, exact speed-ups only (fast_buffer.py; same batches for the same seed)
+    "her": (FastHerReplayBuffer, {"n_sampled_goal": 4, "goal_selection_strategy": "future"}),
     "herplus": (HerPlusReplayBuffer, {"n_sampled_goal": 4}),
     "dher": (DHERReplayBuffer, {"future_p": 0.8}),
 }

@@ -72,6 +72,9 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         raise ValueError("the ray launcher needs Ray: pip install 'dherbench[ray]'") from None
     started_here = not ray.is_initialized()
     if started_here:
+        # Ray starts workers at nice 15; here the workers *are* the work, so they
+        # should not yield to everything else on the machine.
+        os.environ.setdefault("RAY_worker_niceness", "0")
         if address:
             ray.init(address=address, log_to_driver=False)
         else:

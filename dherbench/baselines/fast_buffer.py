@@ -1,0 +1,197 @@
+"""An SB3 ``HerReplayBuffer`` with the same samples, drawn faster (exact optimisations only).
+
+Every change here leaves the sampled batch bit-for-bit what stock
+``HerReplayBuffer.sample`` returns under the same ``np.random`` state
+(``tests/test_exactness.py`` checks it):
+
+- **valid indices cached.** Stock ``sample`` runs ``np.flatnonzero(ep_length > 0)``
+  over the whole ``(buffer_size, n_envs)`` array for every batch: O(buffer) per
+  batch, ~2 ms at 1e6 transitions. ``ep_length`` only changes in ``add`` (an
+  episode ends or an old one is overwritten), so the array is recomputed at
+  most once per ``add`` between samples (once per cycle, not once per batch),
+  and drawn from with the very same ``np.random.choice`` call.
+- **one normalisation and one tensor per key.** Stock sampling normalises the
+  real and the virtual part separately (each through ``VecNormalize.normalize_obs``,
+  which deep-copies the dict first) and concatenates tensors. Here the raw
+  numpy parts are concatenated first and normalised once with the same
+  element-wise function; element-wise results do not depend on the batch they
+  sit in.
+- **no info-dict array unless asked for.** Stock ``__init__`` builds a
+  ``(buffer_size, n_envs)`` object array of empty dicts (2e6 dicts at 1e6: ~0.2 GB
+  and seconds to build, then pickled into every checkpoint) even with
+  ``copy_info_dict=False``, when nothing reads it.
+
+``reference_sampling=True`` switches ``sample`` back to SB3's own code path
+(the subclasses keep theirs), for tests and benchmarks.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.buffers import DictReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.her.goal_selection_strategy import KEY_TO_GOAL_STRATEGY, GoalSelectionStrategy
+
+Raw = tuple  # (obs dict, next_obs dict, actions, rewards (n,), dones (n,)), unnormalised numpy
+
+
+class DiscardedInfos:
+    """Stands in for the info-dict array when ``copy_info_dict`` is False: writes vanish.
+
+    Item assignment is accepted (so checkpoints written by the stock buffer,
+    which hold the info rows, still load) and reading gives empty dicts.
+    """
+
+    def __setitem__(self, key, value) -> None:
+        pass
+
+    def __getitem__(self, key):
+        return np.array([{}], dtype=object)
+
+    def __len__(self) -> int:
+        return 0
+
+
+class FastHerReplayBuffer(HerReplayBuffer):
+    """``HerReplayBuffer`` with exact speed-ups (see module docstring); same arguments."""
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space,
+        action_space,
+        env,
+        device="auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        n_sampled_goal: int = 4,
+        goal_selection_strategy: GoalSelectionStrategy | str = "future",
+        copy_info_dict: bool = False,
+        reference_sampling: bool = False,
+    ):
+        # HerReplayBuffer.__init__, minus the info-dict array when it is not used
+        DictReplayBuffer.__init__(
+            self, buffer_size, observation_space, action_space, device=device, n_envs=n_envs,
+            optimize_memory_usage=optimize_memory_usage, handle_timeout_termination=handle_timeout_termination,
+        )
+        self.env = env
+        self.copy_info_dict = copy_info_dict
+        if isinstance(goal_selection_strategy, str):
+            goal_selection_strategy = KEY_TO_GOAL_STRATEGY[goal_selection_strategy.lower()]
+        assert isinstance(goal_selection_strategy, GoalSelectionStrategy), "invalid goal selection strategy"
+        self.goal_selection_strategy = goal_selection_strategy
+        self.n_sampled_goal = n_sampled_goal
+        self.her_ratio = 1 - (1.0 / (self.n_sampled_goal + 1))
+        if copy_info_dict:
+            self.infos = np.array([[{} for _ in range(self.n_envs)] for _ in range(self.buffer_size)])
+        else:
+            self.infos = DiscardedInfos()
+        self.ep_start = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
+        self.ep_length = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
+        self._current_ep_start = np.zeros(self.n_envs, dtype=np.int64)
+        self.reference_sampling = bool(reference_sampling)
+        self._valid = None
+
+    # valid-index cache -------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        state["_valid"] = None  # derived; rebuilt after a restore writes ep_length in place
+        return state
+
+    def add(self, obs, next_obs, action, reward, done, infos) -> None:
+        self._valid = None
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def _compute_episode_length(self, env_idx: int) -> None:
+        self._valid = None
+        super()._compute_episode_length(env_idx)
+
+    def valid_indices(self) -> np.ndarray:
+        """``np.flatnonzero(self.ep_length > 0)``, recomputed only after ``ep_length`` changed."""
+        if self._valid is None:
+            self._valid = np.flatnonzero(self.ep_length > 0)
+        return self._valid
+
+    def _draw(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Stock sampling's draw of n valid (batch, env) indices: same RNG call, same result."""
+        valid = self.valid_indices()
+        if len(valid) == 0:
+            raise RuntimeError("Unable to sample before the end of the first episode")
+        sampled = np.random.choice(valid, size=n, replace=True)
+        return np.unravel_index(sampled, self.ep_length.shape)
+
+    # raw parts -----------------------------------------------------------------
+    def _real_raw(self, batch_indices, env_indices) -> Raw:
+        obs = {k: o[batch_indices, env_indices, :] for k, o in self.observations.items()}
+        next_obs = {k: o[batch_indices, env_indices, :] for k, o in self.next_observations.items()}
+        dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
+        return obs, next_obs, self.actions[batch_indices, env_indices], self.rewards[batch_indices, env_indices], dones
+
+    def _virtual_raw(self, batch_indices, env_indices) -> Raw:
+        """Stock HER's virtual transitions ('future' etc.), unnormalised."""
+        obs = {k: o[batch_indices, env_indices, :] for k, o in self.observations.items()}
+        next_obs = {k: o[batch_indices, env_indices, :] for k, o in self.next_observations.items()}
+        if self.copy_info_dict:
+            infos = copy.deepcopy(self.infos[batch_indices, env_indices])
+        else:
+            infos = [{} for _ in range(len(batch_indices))]
+        new_goals = self._sample_goals(batch_indices, env_indices)
+        obs["desired_goal"] = new_goals
+        next_obs["desired_goal"] = new_goals
+        rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], obs["desired_goal"], infos,
+                                      indices=[0])[0].astype(np.float32)
+        dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
+        return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones
+
+    # packing -------------------------------------------------------------------
+    @staticmethod
+    def _normalize_dict(obs: dict, env) -> dict:
+        """``env.normalize_obs(obs)`` without its deep copy (obs holds fresh arrays)."""
+        if env is None:
+            return obs
+        if isinstance(env, VecNormalize) and isinstance(env.obs_rms, dict):
+            if not env.norm_obs:
+                return obs
+            out = dict(obs)
+            for key in env.norm_obs_keys:
+                out[key] = env._normalize_obs(obs[key], env.obs_rms[key]).astype(np.float32)
+            return out
+        return env.normalize_obs(obs)
+
+    def _pack(self, parts: list[Raw], env=None) -> DictReplayBufferSamples:
+        """Concatenate raw parts, normalise once, one tensor per key (values as stock's per-part path)."""
+        def cat(arrays):
+            return np.concatenate(arrays) if len(arrays) > 1 else np.array(arrays[0], copy=True)
+
+        keys = parts[0][0].keys()
+        obs = self._normalize_dict({k: cat([p[0][k] for p in parts]) for k in keys}, env)
+        next_obs = self._normalize_dict({k: cat([p[1][k] for p in parts]) for k in keys}, env)
+        actions = cat([p[2] for p in parts])
+        rewards = self._normalize_reward(cat([np.asarray(p[3]).reshape(-1, 1) for p in parts]), env)
+        dones = cat([np.asarray(p[4]).reshape(-1) for p in parts])
+        return DictReplayBufferSamples(
+            observations={k: th.as_tensor(v, device=self.device) for k, v in obs.items()},
+            actions=th.as_tensor(actions, device=self.device),
+            next_observations={k: th.as_tensor(v, device=self.device) for k, v in next_obs.items()},
+            dones=th.as_tensor(dones, device=self.device).reshape(-1, 1),
+            rewards=th.as_tensor(np.ascontiguousarray(rewards), device=self.device),
+        )
+
+    # sampling ------------------------------------------------------------------
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:
+        if self.reference_sampling:
+            return HerReplayBuffer.sample(self, batch_size, env)
+        batch_indices, env_indices = self._draw(batch_size)
+        nb_virtual = int(self.her_ratio * batch_size)
+        virtual_b, real_b = np.split(batch_indices, [nb_virtual])
+        virtual_e, real_e = np.split(env_indices, [nb_virtual])
+        real = self._real_raw(real_b, real_e)
+        virtual = self._virtual_raw(virtual_b, virtual_e)
+        return self._pack([real, virtual], env)
