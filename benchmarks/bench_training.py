@@ -313,6 +313,15 @@ def rss_child(kind: str) -> None:
     baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     if kind == "stock-her":
         run = build("her", optimised=False, cycles=1, test_episodes=2)
+    elif kind == "her-float32":
+        from dherbench.baselines import methods
+
+        cls, kwargs = methods.REPLAYS["her"]
+        methods.REPLAYS["her"] = (cls, dict(kwargs, float32_storage=True))
+        try:
+            run = build("her", optimised=True, cycles=1, test_episodes=2)
+        finally:
+            methods.REPLAYS["her"] = (cls, kwargs)
     else:
         run = build(kind, optimised=True, cycles=1, test_episodes=2)
     buffer = run.model.replay_buffer
@@ -333,11 +342,12 @@ def rss_child(kind: str) -> None:
 
 def bench_rss() -> list[tuple[str, float]]:
     rows = []
-    for kind in ("stock-her", "her", "dher", "herplus"):
+    for kind in ("stock-her", "her", "dher", "herplus", "her-float32"):
         out = subprocess.run([sys.executable, __file__, "--rss-child", kind], capture_output=True, text=True,
                              check=True).stdout
         _, base, peak, nbytes = next(line for line in out.splitlines() if line.startswith("RSS")).split()
-        label = "stock SB3 HerReplayBuffer" if kind == "stock-her" else f"ours {kind}"
+        label = {"stock-her": "stock SB3 HerReplayBuffer",
+                 "her-float32": "ours her, float32_storage=True (inexact option)"}.get(kind, f"ours {kind}")
         rows.append((f"(d) peak RSS, 1e6 buffer, {label} (MB)", float(peak)))
         rows.append((f"(d)   of which buffer arrays' nbytes (MB)", float(nbytes)))
     rows.append(("(d)   python + torch + sb3 imports alone (MB)", float(base)))

@@ -118,8 +118,6 @@ def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: boo
 
     try:
         grid = load_grid(grid_name)
-        if epochs is not None and (isinstance(epochs, bool) or epochs < 1):
-            raise ValueError(f"epochs must be an integer >= 1, got {epochs}")
         runs, skipped = expand(grid, seeds=seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
@@ -216,12 +214,9 @@ def run(
     _execute(spec.name + (" (smoke)" if smoke else ""), runs, skipped, out, jobs, launcher, dry_run, force, address)
 
 
-SWEEP_DEFAULTS = {"velocity": ("dy-reaching", "0.001,0.011,0.016", "plain,her,herplus,dher")}
-
-
 @app.command()
 def sweep(
-    factor: str = typer.Argument(..., help=f"the factor to sweep: {', '.join(SWEEP_DEFAULTS)}"),
+    factor: str = typer.Argument(..., help="the factor to sweep: velocity"),
     task: str = typer.Option(None, help="default: dy-reaching"),
     values: str = typer.Option(None, help="comma-separated values (default: the paper's 0.001,0.011,0.016)"),
     methods: str = typer.Option(None, help="comma-separated methods (default: plain,her,herplus,dher)"),
@@ -236,29 +231,13 @@ def sweep(
     force: bool = typer.Option(False),
 ) -> None:
     """A one-factor sweep built on the fly; the same path as `run`."""
-    from .experiment.grid import Grid, expand
+    from .experiment.grid import expand, sweep_grid
 
-    if factor not in SWEEP_DEFAULTS:
-        _fail(f"unknown factor {factor!r}; choose one of {', '.join(SWEEP_DEFAULTS)}")
-    default_task, default_values, default_methods = SWEEP_DEFAULTS[factor]
     try:
-        parsed = tuple(float(v) for v in (values or default_values).split(","))
-        grid = Grid(name=f"sweep-{factor}", tasks=(task or default_task,),
-                    methods=tuple(m.strip() for m in (methods or default_methods).split(",")),
-                    velocities=parsed, seeds=seeds)
-        from .baselines.methods import get_method
-        from .environments import get_task
-
-        get_task(grid.tasks[0])
-        [get_method(m) for m in grid.methods]
-        for v in parsed:
-            if not (v > 0 and v == v and v != float("inf")):
-                raise ValueError(f"velocity must be a finite number > 0, got {v}")
-        if epochs is not None and epochs < 1:
-            raise ValueError(f"epochs must be an integer >= 1, got {epochs}")
+        grid = sweep_grid(factor, task, values, methods, seeds)
         runs, skipped = expand(grid, seeds=1 if smoke else seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
-        _fail(str(error).replace("could not convert string to float", "values must be numbers"))
+        _fail(str(error))
     _execute(grid.name, runs, skipped, out, jobs, launcher, dry_run, force, address)
 
 

@@ -146,7 +146,7 @@ def stored_run(tmp_path):
         (["sweep", "velocity", "--methods", "her,ppo"], "unknown method 'ppo'; choose one of plain, her"),
         (["sweep", "velocity", "--values", "0.011,-1"], "velocity must be a finite number > 0"),
         (["sweep", "velocity", "--values", "nan"], "velocity must be a finite number > 0"),
-        (["sweep", "velocity", "--values", "0.011,abc"], "values must be numbers"),
+        (["sweep", "velocity", "--values", "0.011,abc"], "values must be comma-separated numbers"),
     ],
 )
 def test_bad_input_gets_one_line_and_touches_nothing(stored_run, args, message):

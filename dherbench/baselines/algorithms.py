@@ -18,12 +18,29 @@ import numpy as np
 import torch as th
 import torch.nn.functional as F
 from stable_baselines3 import DDPG, DQN
+from stable_baselines3.td3.policies import MultiInputPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.utils import polyak_update
 
 
+class ModeCachedMultiInputPolicy(MultiInputPolicy):
+    """SB3's TD3/DDPG ``MultiInputPolicy`` whose ``set_training_mode`` skips a no-op.
+
+    ``predict`` calls it on every env step, and it walks every submodule of the
+    actor and critic to set a flag already set (~0.5 ms a step); there is no
+    dropout or batch norm, so the mode changes no value either way.
+    """
+
+    def set_training_mode(self, mode: bool) -> None:
+        if self.training == mode and self.actor.training == mode and self.critic.training == mode:
+            return
+        super().set_training_mode(mode)
+
+
 class CompanionDDPG(DDPG):
     """DDPG as the companion code trains it (see module docstring)."""
+
+    policy_aliases = {**DDPG.policy_aliases, "MultiInputPolicy": ModeCachedMultiInputPolicy}
 
     def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True,
                  fast_update: bool = True, **kwargs):

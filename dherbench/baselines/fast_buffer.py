@@ -21,6 +21,12 @@ Every change here leaves the sampled batch bit-for-bit what stock
   and seconds to build, then pickled into every checkpoint) even with
   ``copy_info_dict=False``, when nothing reads it.
 
+Not exact, hence off by default: ``float32_storage=True`` stores float64
+observations (the Fetch tasks') as float32, halving the buffer's largest
+arrays (about 130 MB less at 1e6 transitions on Dy-Reaching); the normalised
+observations then differ in the last float32 bits from the default's, so runs
+are no longer bit-identical to the float64-stored ones.
+
 ``reference_sampling=True`` switches ``sample`` back to SB3's own code path
 (the subclasses keep theirs), for tests and benchmarks.
 """
@@ -75,12 +81,19 @@ class FastHerReplayBuffer(HerReplayBuffer):
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
         copy_info_dict: bool = False,
         reference_sampling: bool = False,
+        float32_storage: bool = False,
     ):
         # HerReplayBuffer.__init__, minus the info-dict array when it is not used
         DictReplayBuffer.__init__(
             self, buffer_size, observation_space, action_space, device=device, n_envs=n_envs,
             optimize_memory_usage=optimize_memory_usage, handle_timeout_termination=handle_timeout_termination,
         )
+        self.float32_storage = bool(float32_storage)
+        if self.float32_storage:  # inexact option (module docstring)
+            for store in (self.observations, self.next_observations):
+                for key, array in store.items():
+                    if array.dtype == np.float64:
+                        store[key] = np.zeros(array.shape, dtype=np.float32)
         self.env = env
         self.copy_info_dict = copy_info_dict
         if isinstance(goal_selection_strategy, str):

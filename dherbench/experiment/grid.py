@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..baselines.methods import default_algo, get_algo, get_method
 from ..environments import get_task
+from ..environments.rewards import check_positive
 from .config import RunConfig
 
 SWEEPS_DIR = Path(__file__).resolve().parents[2] / "sweeps"
@@ -66,7 +67,7 @@ def load_grid(name_or_path: str | Path) -> Grid:
         name=path.stem,
         tasks=tuple(get_task(t).name for t in data["tasks"]),
         methods=tuple(get_method(m).name for m in data["methods"]),
-        velocities=tuple(float(v) for v in data.get("velocities", ())),
+        velocities=tuple(check_positive("velocity", v) for v in data.get("velocities", ())),
         seeds=int(data.get("seeds", 5)),
         schedule=dict(data.get("schedule", {})),
         hyperparameters=dict(data.get("hyperparameters", {})),
@@ -76,6 +77,32 @@ def load_grid(name_or_path: str | Path) -> Grid:
         figures=tuple(data.get("figures", ())),
     )
     return grid
+
+
+# factor -> the paper's defaults for a one-factor sweep (task, values, methods)
+SWEEPS = {"velocity": ("dy-reaching", (0.001, 0.011, 0.016), ("plain", "her", "herplus", "dher"))}
+
+
+def sweep_grid(factor: str, task: str | None = None, values: str | None = None, methods: str | None = None,
+               seeds: int = 5) -> Grid:
+    """A one-factor grid built on the fly; ``values`` and ``methods`` are comma-separated."""
+    if factor not in SWEEPS:
+        raise ValueError(f"unknown factor {factor!r}; choose one of {', '.join(SWEEPS)}")
+    default_task, default_values, default_methods = SWEEPS[factor]
+    parsed = default_values
+    if values is not None:
+        try:
+            parsed = tuple(float(v) for v in values.split(","))
+        except ValueError:
+            raise ValueError(f"values must be comma-separated numbers, got {values!r}") from None
+    names = default_methods if methods is None else tuple(m.strip() for m in methods.split(","))
+    return Grid(
+        name=f"sweep-{factor}",
+        tasks=(get_task(task or default_task).name,),
+        methods=tuple(get_method(m).name for m in names),
+        velocities=tuple(check_positive("velocity", v) for v in parsed),
+        seeds=seeds,
+    )
 
 
 def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False

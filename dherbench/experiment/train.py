@@ -24,7 +24,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from ..baselines.dher import DHERReplayBuffer
 from ..baselines.methods import ALGOS, METHODS, REPLAYS, replay_kwargs
-from ..environments import get_task, make_env
+from ..environments import make_env
 from ..environments.fetch import HORIZON
 from . import checkpoint, store
 from .config import RunConfig
@@ -64,7 +64,7 @@ class Run:
     eval_env: DummyVecEnv
 
 
-def _env_factory(config: RunConfig, reward_type: str, rank: int) -> Callable:
+def _env_factory(config: RunConfig, reward_type: str) -> Callable:
     kwargs = dict(config.env_kwargs)
     kwargs.update(velocity=config.velocity, reward_type=reward_type)
     return lambda: make_env(config.task, **kwargs)
@@ -75,21 +75,21 @@ def build_run(config: RunConfig) -> Run:
     config = config.resolved()
     th.set_num_threads(1)
     set_random_seed(config.seed)
-    spec, method, algo = get_task(config.task), METHODS[config.method], ALGOS[config.algo]
+    method, algo = METHODS[config.method], ALGOS[config.algo]
 
-    train_env = DummyVecEnv([_env_factory(config, method.reward_type, r) for r in range(algo.n_envs)])
+    train_env = DummyVecEnv([_env_factory(config, method.reward_type)] * algo.n_envs)
     if algo.normalize:
         # Baselines' normaliser: std floored at eps = 0.01 (here as variance 1e-4), clip 5.
         train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False, clip_obs=5.0, epsilon=1e-4,
                                  gamma=0.98)
-    eval_env = DummyVecEnv([_env_factory(config, "sparse", r) for r in range(algo.n_envs)])
+    eval_env = DummyVecEnv([_env_factory(config, "sparse")] * algo.n_envs)
 
     hyper = dict(algo.hyperparameters)
     hyper.update(dict(config.hyperparameters))
     if "planned_total_steps" in hyper and "planned_total_steps" not in dict(config.hyperparameters):
         hyper["planned_total_steps"] = config.epochs * config.episodes_per_epoch * HORIZON
     if algo.noise_std is not None:
-        n_actions = spec_action_dim(train_env)
+        n_actions = int(np.prod(train_env.action_space.shape))
         hyper["action_noise"] = NormalActionNoise(np.zeros(n_actions), np.full(n_actions, algo.noise_std))
     buffer_cls, _ = REPLAYS[method.replay]
     threshold = train_env.get_attr("distance_threshold", [0])[0]
@@ -105,10 +105,6 @@ def build_run(config: RunConfig) -> Run:
         **hyper,
     )
     return Run(config, model, train_env, eval_env)
-
-
-def spec_action_dim(env) -> int:
-    return int(np.prod(env.action_space.shape))
 
 
 def epoch_seed(config: RunConfig, epoch: int, offset: int = 0) -> int:
