@@ -137,3 +137,12 @@ def test_fast_update_equals_reference_update(method):
                 assert th.equal(sa[k][field], sb[k][field]), (opt, k, field)
     for key in ("train/critic_loss", "train/actor_loss"):
         assert fast.logger.name_to_value[key] == reference.logger.name_to_value[key]
+
+
+def test_inexact_float32_storage_is_an_option_off_by_default(venv):
+    assert not make(FastHerReplayBuffer, venv).float32_storage
+    buffer = make(FastHerReplayBuffer, venv, size=200, float32_storage=True)
+    assert all(v.dtype == np.float32 for v in buffer.observations.values())
+    feed(venv, [buffer], 60)
+    batch = buffer.sample(32, env=venv)
+    assert all(th.isfinite(v).all() for v in batch.observations.values())

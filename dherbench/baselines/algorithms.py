@@ -6,7 +6,10 @@ from stock SB3 is changed; everything else is SB3's own code path:
 - ``CompanionDDPG``: random_eps exploration on top of Gaussian noise; an
   action L2 penalty in the actor loss; target Q clipped to [-1/(1-gamma), 0];
   the target networks updated once per ``train`` call (once per cycle, after
-  the cycle's batches) instead of after every batch.
+  the cycle's batches) instead of after every batch. Its update runs a
+  faster path with the same float operations (``fast_update=True``, the
+  default; ``_train_fast``), bit-identical to the plain one (``_train_reference``,
+  ``tests/test_exactness.py``).
 - ``CompanionDQN``: the exploration schedule runs over the run's planned total
   steps, not over one ``learn`` call, so training in epochs (one ``learn`` per
   epoch, as the train loop does) keeps the companion code's schedule.

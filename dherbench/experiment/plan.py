@@ -16,8 +16,11 @@ import pandas as pd
 from .config import RunConfig
 from .runner import RunState, run_state
 
-# seconds per training episode, measured with `dherbench train` (see benchmarks/README.md)
-FALLBACK_S_PER_EPISODE = {"ddpg": 0.45, "td3": 0.45, "sac": 0.6, "dqn": 0.08}
+# Seconds per training episode (test episodes and checkpoints included), measured on the
+# development machine with 2 runs sharing its 2 cores: DDPG on Dy-Reaching 0.65..1.1 s
+# (10-epoch runs of DHER, HER, DDPG), DQN on Dy-Snake 0.15 s. TD3 and SAC were not
+# measured and are assumed to cost what DDPG does.
+FALLBACK_S_PER_EPISODE = {"ddpg": 0.9, "td3": 0.9, "sac": 0.9, "dqn": 0.15}
 
 
 def measured_speed(out: str | Path) -> dict[tuple[str, str], float]:
