@@ -121,7 +121,9 @@ class DynamicGoalMixin:
 
     terminates_on_success = False  # Fetch episodes run to the horizon
 
-    def _init_dynamic(self, velocity, reward_type, distance_threshold, freeze_on_success, horizon):
+    def _setup(self, parent, velocity, reward_type, distance_threshold, freeze_on_success, horizon, kwargs,
+               pickle_args):
+        """Validate the shared parameters, build the Fetch parent, and record the args for pickling."""
         self.velocity = check_positive("velocity", velocity)
         self.reward_type = check_reward_type(reward_type)
         self.distance_threshold = check_positive("distance_threshold", distance_threshold, allow_zero=True)
@@ -131,6 +133,11 @@ class DynamicGoalMixin:
         self.horizon = int(horizon)
         self._law = None
         self._reached = False
+        parent.__init__(self, reward_type="sparse", **kwargs)
+        self.reward_type = reward_type  # the parent sets its own reward type and threshold
+        self.distance_threshold = float(distance_threshold)
+        self._cache_joints()
+        EzPickle.__init__(self, *pickle_args, **kwargs)
 
     def _cache_joints(self):
         self._utils = CachedJointUtils(self._utils, self.model, self._model_names.joint_names)
@@ -166,12 +173,30 @@ class DynamicGoalMixin:
         info["goal_law"] = self._law
         return obs, info
 
-    def _line_start(self, anchor, jitter, region):
+
+
+class LineGoalMixin(DynamicGoalMixin):
+    """A goal on a straight line from near ``_anchor()``, kept inside ``REGION``."""
+
+    REGION: tuple[np.ndarray, np.ndarray]
+
+    def _init_line(self, direction, start_jitter):
+        self.direction = _check_direction(direction)
+        self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
+
+    def _anchor(self) -> np.ndarray:
+        return self.initial_gripper_xpos[:3].copy()
+
+    def _new_law(self):
+        return LineLaw(self.direction, self.velocity)
+
+    def _start_goal(self):
         travel = self.velocity * self.horizon
+        jitter = np.array([self.start_jitter, self.start_jitter, 0.0])
         try:
-            return fit_line_start(self.np_random, anchor, jitter, self.direction, travel, region)
+            return fit_line_start(self.np_random, self._anchor(), jitter, self.direction, travel, self.REGION)
         except ValueError:
-            vmax = max_line_velocity(self.direction, region, self.horizon)
+            vmax = max_line_velocity(self.direction, self.REGION, self.horizon)
             raise ValueError(
                 f"{type(self).__name__}: velocity {self.velocity} moves the goal {travel:.3f} m in "
                 f"{self.horizon} steps along {self.direction}, beyond the reachable workspace; "
@@ -179,7 +204,7 @@ class DynamicGoalMixin:
             ) from None
 
 
-class DyReachingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
+class DyReachingEnv(LineGoalMixin, MujocoFetchReachEnv):
     """Reach a goal that moves on a straight line at constant speed.
 
     Defaults: velocity 0.011 m/step (paper and training script); tolerance 0.01 m
@@ -190,6 +215,8 @@ class DyReachingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
     fits for the whole sweep, so +y is our default and ``direction=(1, 0, 0)``
     is the companion code's (valid up to 0.009 m/step).
     """
+
+    REGION = REACH_REGION
 
     def __init__(
         self,
@@ -202,26 +229,11 @@ class DyReachingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         horizon: int = HORIZON,
         **kwargs,
     ):
-        self._init_dynamic(velocity, reward_type, distance_threshold, freeze_on_success, horizon)
-        self.direction = _check_direction(direction)
-        self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
-        MujocoFetchReachEnv.__init__(self, reward_type="sparse", **kwargs)
-        self.reward_type = check_reward_type(reward_type)  # the parent reset it
-        self.distance_threshold = distance_threshold
-        self._cache_joints()
-        EzPickle.__init__(
-            self, velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter, horizon, **kwargs
-        )
-        self._line_start(self.initial_gripper_xpos[:3], self._jitter_vector(), REACH_REGION)  # fail early
-
-    def _jitter_vector(self):
-        return np.array([self.start_jitter, self.start_jitter, 0.0])
-
-    def _new_law(self):
-        return LineLaw(self.direction, self.velocity)
-
-    def _start_goal(self):
-        return self._line_start(self.initial_gripper_xpos[:3].copy(), self._jitter_vector(), REACH_REGION)
+        self._init_line(direction, start_jitter)
+        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze_on_success, horizon,
+                    kwargs, (velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter,
+                             horizon))
+        self._start_goal()  # fail early on a path that cannot fit
 
 
 class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
@@ -249,20 +261,14 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         horizon: int = HORIZON,
         **kwargs,
     ):
-        self._init_dynamic(velocity, reward_type, distance_threshold, freeze_on_success, horizon)
         self.radius = check_positive("radius", radius)
         self.center_jitter = check_positive("center_jitter", center_jitter, allow_zero=True)
         if speed_unit not in self.SPEED_UNITS:
             raise ValueError(f"unknown speed_unit {speed_unit!r}; choose one of {', '.join(self.SPEED_UNITS)}")
         self.speed_unit = speed_unit
-        MujocoFetchReachEnv.__init__(self, reward_type="sparse", **kwargs)
-        self.reward_type = check_reward_type(reward_type)
-        self.distance_threshold = distance_threshold
-        self._cache_joints()
-        EzPickle.__init__(
-            self, velocity, reward_type, distance_threshold, freeze_on_success, radius, center_jitter, speed_unit,
-            horizon, **kwargs,
-        )
+        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze_on_success, horizon,
+                    kwargs, (velocity, reward_type, distance_threshold, freeze_on_success, radius, center_jitter,
+                             speed_unit, horizon))
         reach = self.radius + self.center_jitter
         anchor = self.initial_gripper_xpos[:2]
         if np.any(anchor - reach < REACH_REGION[0][:2]) or np.any(anchor + reach > REACH_REGION[1][:2]):
@@ -285,7 +291,7 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         return np.array([cx + self.radius * math.cos(self._phase), cy + self.radius * math.sin(self._phase), z])
 
 
-class DyPushingEnv(DynamicGoalMixin, MujocoFetchPushEnv):
+class DyPushingEnv(LineGoalMixin, MujocoFetchPushEnv):
     """Push a box to a goal that slides across the table.
 
     Defaults (companion code): gripper blocked; object at initial gripper xy +
@@ -295,6 +301,8 @@ class DyPushingEnv(DynamicGoalMixin, MujocoFetchPushEnv):
     The table is 0.70 m deep in y, so the path fits up to 0.013 m/step; 0.016
     raises.
     """
+
+    REGION = TABLE_REGION
 
     def __init__(
         self,
@@ -307,31 +315,16 @@ class DyPushingEnv(DynamicGoalMixin, MujocoFetchPushEnv):
         horizon: int = HORIZON,
         **kwargs,
     ):
-        self._init_dynamic(velocity, reward_type, distance_threshold, freeze_on_success, horizon)
-        self.direction = _check_direction(direction)
-        self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
-        MujocoFetchPushEnv.__init__(self, reward_type="sparse", **kwargs)
-        self.reward_type = check_reward_type(reward_type)
-        self.distance_threshold = distance_threshold
-        self._cache_joints()
-        EzPickle.__init__(
-            self, velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter, horizon, **kwargs
-        )
-        self._line_start(self._anchor(), self._jitter_vector(), TABLE_REGION)  # fail early
+        self._init_line(direction, start_jitter)
+        self._setup(MujocoFetchPushEnv, velocity, reward_type, distance_threshold, freeze_on_success, horizon,
+                    kwargs, (velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter,
+                             horizon))
+        self._start_goal()  # fail early on a path that cannot fit
 
     def _anchor(self):
         anchor = self.initial_gripper_xpos[:3].copy()
-        anchor[2] = self.height_offset
+        anchor[2] = self.height_offset  # on the table
         return anchor
-
-    def _jitter_vector(self):
-        return np.array([self.start_jitter, self.start_jitter, 0.0])
-
-    def _new_law(self):
-        return LineLaw(self.direction, self.velocity)
-
-    def _start_goal(self):
-        return self._line_start(self._anchor(), self._jitter_vector(), TABLE_REGION)
 
     def _reset_sim(self):
         """The companion code's object start: 0.1 m ahead of the gripper, y jittered."""
