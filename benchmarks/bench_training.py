@@ -308,9 +308,19 @@ def bench_epochs(cycles: int, test_episodes: int) -> tuple[dict, list[tuple[str,
 
 
 # (d) --------------------------------------------------------------------------
+def _peak_rss_mb() -> float:
+    """This process's peak RSS (VmHWM; unlike ru_maxrss it does not carry the parent's over exec)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def rss_child(kind: str) -> None:
     """Build a run, write every page of its buffer arrays (a buffer full at 1e6), print peak RSS."""
-    baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    import dherbench.experiment.train  # noqa: F401  (every import a run makes, before the baseline)
+
+    baseline = _peak_rss_mb()
     if kind == "stock-her":
         run = build("her", optimised=False, cycles=1, test_episodes=2)
     elif kind == "her-float32":
@@ -336,8 +346,8 @@ def rss_child(kind: str) -> None:
         law = object()
         buffer.laws[...] = law
         nbytes += buffer.laws.nbytes
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(f"RSS {baseline / 1024:.1f} {peak / 1024:.1f} {nbytes / 2**20:.1f}")
+    peak = _peak_rss_mb()
+    print(f"RSS {baseline:.1f} {peak:.1f} {nbytes / 2**20:.1f}")
 
 
 def bench_rss() -> list[tuple[str, float]]:
@@ -350,7 +360,7 @@ def bench_rss() -> list[tuple[str, float]]:
                  "her-float32": "ours her, float32_storage=True (inexact option)"}.get(kind, f"ours {kind}")
         rows.append((f"(d) peak RSS, 1e6 buffer, {label} (MB)", float(peak)))
         rows.append((f"(d)   of which buffer arrays' nbytes (MB)", float(nbytes)))
-    rows.append(("(d)   python + torch + sb3 imports alone (MB)", float(base)))
+    rows.append(("(d)   python + torch + sb3 + dherbench imports alone (MB)", float(base)))
     return rows
 
 

@@ -112,6 +112,13 @@ def test_relabelling_buffers_equal_their_reference_sampling(venv, cls):
             batches.append(buffer.sample(256, env=venv))
         assert_same_samples(*batches)
     buffer.reference_sampling = False
+    # a checkpoint restore into a fresh buffer (derived caches rebuilt) samples the same
+    fresh = make(cls, venv, size=600, **kwargs)
+    checkpoint.load_buffer_state(fresh, checkpoint.buffer_state(buffer))
+    np.random.seed(11)
+    expected = buffer.sample(256, env=venv)
+    np.random.seed(11)
+    assert_same_samples(expected, fresh.sample(256, env=venv))
 
 
 @pytest.mark.parametrize("method", ["her", "dher"])
