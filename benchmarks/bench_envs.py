@@ -27,8 +27,10 @@ with contextlib.redirect_stderr(io.StringIO()):
 gym.register_envs(gymnasium_robotics)
 
 
-def env_rate(env_id: str, steps: int, **kwargs) -> float:
+def env_rate(env_id: str, steps: int, stock_joints: bool = False, **kwargs) -> float:
     env = gym.make(env_id, **kwargs)
+    if stock_joints:  # undo the cached joint lookup: isolates what the moving goal costs
+        env.unwrapped._utils = env.unwrapped._utils._utils
     env.reset(seed=0)
     actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, 4)).astype(np.float32)
     start = time.perf_counter()
@@ -76,15 +78,19 @@ def mujoco_rate(env_id: str, steps: int) -> float:
 ROWS = {
     "FetchReach-v4 (plain)": lambda n: env_rate("FetchReach-v4", n),
     "Dy-Reaching": lambda n: env_rate("dherbench/DyReaching-v0", n),
+    "Dy-Reaching, stock joint lookup": lambda n: env_rate("dherbench/DyReaching-v0", n, stock_joints=True),
     "Dy-Circling": lambda n: env_rate("dherbench/DyCircling-v0", n),
     "MuJoCo physics only (reach model)": lambda n: mujoco_rate("FetchReach-v4", n),
     "FetchPush-v4 (plain)": lambda n: env_rate("FetchPush-v4", n),
     "Dy-Pushing": lambda n: env_rate("dherbench/DyPushing-v0", n),
+    "Dy-Pushing, stock joint lookup": lambda n: env_rate("dherbench/DyPushing-v0", n, stock_joints=True),
     "MuJoCo physics only (push model)": lambda n: mujoco_rate("FetchPush-v4", n),
     "Dy-Snake": snake_rate,
 }
 BASE = {
     "Dy-Reaching": "FetchReach-v4 (plain)", "Dy-Circling": "FetchReach-v4 (plain)",
+    "Dy-Reaching, stock joint lookup": "FetchReach-v4 (plain)",
+    "Dy-Pushing, stock joint lookup": "FetchPush-v4 (plain)",
     "MuJoCo physics only (reach model)": "FetchReach-v4 (plain)",
     "Dy-Pushing": "FetchPush-v4 (plain)", "MuJoCo physics only (push model)": "FetchPush-v4 (plain)",
 }

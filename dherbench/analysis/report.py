@@ -385,6 +385,10 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "(\"no data\" when a cell it needs lacks complete seeds). Thresholds for the paper's words: \"works well\" / "
         f"\"a good result\" = success >= {WORKS}; \"fails\" = below {WORKS}; \"stays at 0\" = mean success over "
         f"training < {ZERO}; \"close\" / \"no benefit\" = a difference within {CLOSE}.",
+        "- **Read verdicts with their seeds and schedule.** A percentile bootstrap over 2 or 3 seeds gives "
+        "intervals that are far too narrow, and a schedule shorter than the paper's answers a different question; "
+        "each figure's section states both. Treat verdicts from fewer than 5 seeds or a reduced schedule as "
+        "preliminary.",
         "",
         "## Verdicts",
         "",
