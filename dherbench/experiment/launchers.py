@@ -1,8 +1,9 @@
 """Launchers: the same independent runs on a local process pool, on Ray, or on Slurm.
 
 No scheduler of our own: each run is one ``runner.run_one`` call and the
-engine (concurrent.futures, Ray, submitit) does the placing. Workers train
-with one torch thread each, so one worker per core uses the machine fully.
+engine (concurrent.futures, Ray, submitit) does the placing. Every run trains
+with one torch thread (``train.build_run`` sets it), so one worker per core
+uses the machine fully.
 """
 
 from __future__ import annotations
@@ -18,19 +19,6 @@ from .config import RunConfig
 from .runner import run_one, run_state
 
 LAUNCHERS = ("local", "ray", "slurm")
-
-
-def _one_thread() -> None:
-    os.environ["OMP_NUM_THREADS"] = "1"
-    os.environ["MKL_NUM_THREADS"] = "1"
-    import torch
-
-    torch.set_num_threads(1)
-
-
-def _run_in_worker(config_dict: dict, out: str, force: bool) -> dict:
-    _one_thread()
-    return run_one(config_dict, out, force)
 
 
 def launch(configs: Sequence[RunConfig], out: str | Path, jobs: int, launcher: str = "local", force: bool = False,
@@ -55,7 +43,7 @@ def _local(args, jobs, on_update) -> list[dict]:
     results = []
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(jobs, len(args)), mp_context=context) as pool:
-        pending = {pool.submit(_run_in_worker, *a) for a in args}
+        pending = {pool.submit(run_one, *a) for a in args}
         while pending:
             done, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
             for future in done:
@@ -80,7 +68,7 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(num_cpus=1)(_run_in_worker)
+        remote = ray.remote(num_cpus=1)(run_one)
         pending = [remote.remote(*a) for a in args]
         results = []
         while pending:
@@ -101,7 +89,7 @@ def _slurm(args, out, on_update, cluster) -> list[dict]:
         raise ValueError("the slurm launcher needs submitit: pip install 'dherbench[slurm]'") from None
     executor = submitit.AutoExecutor(folder=str(Path(out) / "slurm" / "%j"), cluster=cluster)
     executor.update_parameters(cpus_per_task=1, timeout_min=24 * 60, name="dherbench")
-    jobs = executor.map_array(_run_in_worker, *zip(*args))
+    jobs = executor.map_array(run_one, *zip(*args))
     results = []
     pending = list(jobs)
     while pending:
@@ -118,6 +106,3 @@ def _slurm(args, out, on_update, cluster) -> list[dict]:
             time.sleep(2.0)
     return results
 
-
-def states(configs: Sequence[RunConfig], out: str | Path):
-    return [run_state(c, out) for c in configs]

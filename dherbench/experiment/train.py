@@ -9,7 +9,6 @@ caught goal freezes this is close to last-step success, which is reported too.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -224,7 +223,6 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
     A finished run keeps only its final policy (model.zip, normalizer.pkl).
     """
     config = config.resolved()
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     folder = store.run_dir(out, config.run_id)
     store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
     run = build_run(config)
