@@ -67,12 +67,16 @@ def stock_her_buffer(enabled: bool = True):
         methods.REPLAYS["her"] = saved
 
 
-def build(method: str, optimised: bool, cycles: int = 50, test_episodes: int = TEST_EPISODES):
+FUSED_ADAM = {"policy_kwargs": {"net_arch": [256, 256, 256], "optimizer_kwargs": {"fused": True}}}
+
+
+def build(method: str, optimised: bool, cycles: int = 50, test_episodes: int = TEST_EPISODES, hyper: dict = None):
     from dherbench.experiment.config import RunConfig
     from dherbench.experiment.train import build_run
 
+    hyper = dict(hyper or {}, **({} if optimised else {"fast_update": False}))
     config = RunConfig("dy-reaching", method, epochs=1, episodes_per_epoch=2 * cycles, test_episodes=test_episodes,
-                       hyperparameters=() if optimised else (("fast_update", False),))
+                       hyperparameters=tuple(sorted(hyper.items())))
     with stock_her_buffer(enabled=not optimised and method == "her"):
         run = build_run(config)
     if not optimised and hasattr(run.model.replay_buffer, "reference_sampling"):
@@ -208,11 +212,11 @@ class PhaseTimer:
         setattr(obj, name, timed)
 
 
-def epoch_ours(method: str, optimised: bool, cycles: int, test_episodes: int) -> dict:
+def epoch_ours(method: str, optimised: bool, cycles: int, test_episodes: int, hyper: dict = None) -> dict:
     from dherbench.experiment import checkpoint
     from dherbench.experiment import train as train_mod
 
-    run = build(method, optimised, cycles, test_episodes)
+    run = build(method, optimised, cycles, test_episodes, hyper)
     timer = PhaseTimer()
     timer.wrap(run.model.replay_buffer, "sample", "sample")
     timer.wrap(run.model, "train", "train")
@@ -288,6 +292,34 @@ def epoch_stock(cycles: int, test_episodes: int) -> dict:
     }
 
 
+def epoch_floor(cycles: int, test_episodes: int, rounds: int = 3) -> dict:
+    """The epoch's unavoidable compute: its updates at the plain-torch cost plus its env steps on a bare env.
+
+    What an epoch would cost with zero overhead anywhere (no sampling, no
+    normalisation, no policy calls, no bookkeeping): the reference point that
+    says how far below stock SB3 any implementation of this schedule can go.
+    """
+    from dherbench.environments import make_env
+
+    updates, steps = 40 * cycles, (2 * cycles + test_episodes) * 50
+    step = plain_torch_update(16, 4)  # Dy-Reaching: 10 + 3 + 3 observation features, 4 actions
+    update_s = best(lambda: [step() for _ in range(100)], rounds) / 100
+    env = make_env("dy-reaching")
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (1000, 4)).astype(np.float32)
+
+    def rollout():
+        for i, action in enumerate(actions):
+            if i % 50 == 0:
+                env.reset()
+            env.step(action)
+
+    env_s = best(rollout, rounds) / len(actions)
+    return {"collect": (steps - test_episodes * 50) * env_s, "sample": 0.0, "update": updates * update_s,
+            "evaluate": test_episodes * 50 * env_s, "checkpoint": 0.0,
+            "epoch": updates * update_s + steps * env_s}
+
+
 def bench_epochs(cycles: int, test_episodes: int) -> tuple[dict, list[tuple[str, float]]]:
     results = {
         "stock SB3 DDPG+HER": epoch_stock(cycles, test_episodes),
@@ -295,6 +327,8 @@ def bench_epochs(cycles: int, test_episodes: int) -> tuple[dict, list[tuple[str,
         "ours her, after": epoch_ours("her", True, cycles, test_episodes),
         "ours dher, before": epoch_ours("dher", False, cycles, test_episodes),
         "ours dher, after": epoch_ours("dher", True, cycles, test_episodes),
+        "ours her, after + fused Adam (inexact option)": epoch_ours("her", True, cycles, test_episodes, FUSED_ADAM),
+        "floor: plain-torch updates + bare env steps": epoch_floor(cycles, test_episodes),
     }
     stock = results["stock SB3 DDPG+HER"]["epoch"]
     ratios = [
@@ -303,15 +337,19 @@ def bench_epochs(cycles: int, test_episodes: int) -> tuple[dict, list[tuple[str,
         ("(c) dher epoch before / her before", results["ours dher, before"]["epoch"] / results["ours her, before"]["epoch"]),
         ("(c) dher epoch after / her after", results["ours dher, after"]["epoch"] / results["ours her, after"]["epoch"]),
         ("(c) her epoch after / before", results["ours her, after"]["epoch"] / results["ours her, before"]["epoch"]),
+        ("(c) her epoch after + fused Adam (inexact) / stock SB3",
+         results["ours her, after + fused Adam (inexact option)"]["epoch"] / stock),
+        ("(c) floor (plain-torch updates + bare env steps) / stock SB3",
+         results["floor: plain-torch updates + bare env steps"]["epoch"] / stock),
     ]
     return results, ratios
 
 
 # (d) --------------------------------------------------------------------------
-def _peak_rss_mb() -> float:
-    """This process's peak RSS (VmHWM; unlike ru_maxrss it does not carry the parent's over exec)."""
+def _status_mb(field: str) -> float:
+    """A field of /proc/self/status in MB (VmHWM: peak resident; RssAnon / RssFile: private heap / mapped files)."""
     for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
+        if line.startswith(field + ":"):
             return int(line.split()[1]) / 1024
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
@@ -320,18 +358,11 @@ def rss_child(kind: str) -> None:
     """Build a run, write every page of its buffer arrays (a buffer full at 1e6), print peak RSS."""
     import dherbench.experiment.train  # noqa: F401  (every import a run makes, before the baseline)
 
-    baseline = _peak_rss_mb()
+    baseline = _status_mb("VmHWM")
     if kind == "stock-her":
         run = build("her", optimised=False, cycles=1, test_episodes=2)
     elif kind == "her-float32":
-        from dherbench.baselines import methods
-
-        cls, kwargs = methods.REPLAYS["her"]
-        methods.REPLAYS["her"] = (cls, dict(kwargs, float32_storage=True))
-        try:
-            run = build("her", optimised=True, cycles=1, test_episodes=2)
-        finally:
-            methods.REPLAYS["her"] = (cls, kwargs)
+        run = build("her", optimised=True, cycles=1, test_episodes=2, hyper={"replay.float32_storage": True})
     else:
         run = build(kind, optimised=True, cycles=1, test_episodes=2)
     buffer = run.model.replay_buffer
@@ -346,8 +377,7 @@ def rss_child(kind: str) -> None:
         law = object()
         buffer.laws[...] = law
         nbytes += buffer.laws.nbytes
-    peak = _peak_rss_mb()
-    print(f"RSS {baseline:.1f} {peak:.1f} {nbytes / 2**20:.1f}")
+    print(f"RSS {baseline:.1f} {_status_mb('VmHWM'):.1f} {nbytes / 2**20:.1f} {_status_mb('RssFile'):.1f}")
 
 
 def bench_rss() -> list[tuple[str, float]]:
@@ -355,11 +385,12 @@ def bench_rss() -> list[tuple[str, float]]:
     for kind in ("stock-her", "her", "dher", "herplus", "her-float32"):
         out = subprocess.run([sys.executable, __file__, "--rss-child", kind], capture_output=True, text=True,
                              check=True).stdout
-        _, base, peak, nbytes = next(line for line in out.splitlines() if line.startswith("RSS")).split()
+        _, base, peak, nbytes, shared = next(line for line in out.splitlines() if line.startswith("RSS")).split()
         label = {"stock-her": "stock SB3 HerReplayBuffer",
                  "her-float32": "ours her, float32_storage=True (inexact option)"}.get(kind, f"ours {kind}")
         rows.append((f"(d) peak RSS, 1e6 buffer, {label} (MB)", float(peak)))
-        rows.append((f"(d)   of which buffer arrays' nbytes (MB)", float(nbytes)))
+        rows.append(("(d)   of which buffer arrays' nbytes (MB)", float(nbytes)))
+        rows.append(("(d)   of which mapped library files, shared between workers (MB)", float(shared)))
     rows.append(("(d)   python + torch + sb3 + dherbench imports alone (MB)", float(base)))
     return rows
 

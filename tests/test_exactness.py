@@ -153,3 +153,32 @@ def test_inexact_float32_storage_is_an_option_off_by_default(venv):
     feed(venv, [buffer], 60)
     batch = buffer.sample(32, env=venv)
     assert all(th.isfinite(v).all() for v in batch.observations.values())
+
+
+def test_lean_predict_equals_sb3_predict():
+    from stable_baselines3.td3.policies import MultiInputPolicy
+
+    run = build_run(RunConfig("dy-reaching", "her", epochs=1, episodes_per_epoch=2, test_episodes=2,
+                              hyperparameters=(("buffer_size", 1000),)))
+    policy = run.model.policy
+    run.train_env.seed(5)
+    obs = run.train_env.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        batch = {k: v + rng.normal(size=v.shape) for k, v in obs.items()}
+        assert policy._flat_features(batch) is not None  # the lean path is the one taken
+        lean, _ = policy.predict(batch, deterministic=True)
+        stock, _ = MultiInputPolicy.predict(policy, batch, deterministic=True)
+        assert lean.dtype == stock.dtype and np.array_equal(lean, stock)
+    single = {k: v[0] for k, v in obs.items()}  # not a batch: SB3's own path, same result
+    assert policy._flat_features(single) is None
+    assert np.array_equal(policy.predict(single)[0], MultiInputPolicy.predict(policy, single)[0])
+
+
+def test_training_process_does_not_import_pandas():
+    import subprocess
+    import sys
+
+    code = "import sys, dherbench.experiment.runner, dherbench.experiment.train; print('pandas' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
@@ -71,3 +72,28 @@ def test_cli_train_rejects_bad_input_in_one_line(args, message, tmp_path):
     assert result.exit_code == 2
     assert message in result.output
     assert not (tmp_path / "runs").exists()
+
+
+def test_replay_options_reach_the_buffer_and_bad_names_are_one_line_errors():
+    from dherbench.experiment.train import build_run
+
+    run = build_run(RunConfig("dy-reaching", "dher", hyperparameters=(("buffer_size", 1000),
+                                                                      ("replay.float32_storage", True))))
+    assert run.model.replay_buffer.float32_storage
+    assert run.model.replay_buffer.observations["observation"].dtype == np.float32
+    with pytest.raises(ValueError, match=r"unknown replay option replay\.bogus for method her .*choose from .*"
+                                         r"replay\.n_sampled_goal"):
+        RunConfig("dy-reaching", "her", hyperparameters=(("replay.bogus", 1),)).resolved()
+
+
+def test_metrics_round_trip_with_a_column_missing_from_early_rows(tmp_path):
+    from dherbench.experiment import store
+
+    rows = [{"epoch": 0, "test_success_rate": 0.5, "method": "her"},
+            {"epoch": 1, "test_success_rate": 1.0, "method": "her", "checkpoint_s": 0.02}]
+    store.write_metrics(tmp_path / "m.parquet", rows)
+    frame = store.read_metrics(tmp_path / "m.parquet")
+    assert list(frame.columns) == ["epoch", "test_success_rate", "method", "checkpoint_s"]
+    assert frame["epoch"].tolist() == [0, 1] and np.isnan(frame["checkpoint_s"][0])
+    assert frame["checkpoint_s"][1] == 0.02 and frame["method"].tolist() == ["her", "her"]
+    assert store.metrics_summary(tmp_path / "m.parquet") == (2, 0.0)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import torch as th
 import torch.nn.functional as F
+from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN
 from stable_baselines3.td3.policies import MultiInputPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
@@ -27,17 +28,55 @@ from stable_baselines3.common.utils import polyak_update
 
 
 class ModeCachedMultiInputPolicy(MultiInputPolicy):
-    """SB3's TD3/DDPG ``MultiInputPolicy`` whose ``set_training_mode`` skips a no-op.
+    """SB3's TD3/DDPG ``MultiInputPolicy``, with the same actions computed with less work (exact).
 
-    ``predict`` calls it on every env step, and it walks every submodule of the
-    actor and critic to set a flag already set (~0.5 ms a step); there is no
-    dropout or batch norm, so the mode changes no value either way.
+    - ``set_training_mode`` skips a no-op: ``predict`` calls it on every env
+      step, and it walks every submodule of the actor and critic to set a flag
+      already set (~0.5 ms a step); there is no dropout or batch norm, so the
+      mode changes no value either way.
+    - ``predict`` on a batch of Dict observations whose features extractor is
+      SB3's flatten-and-concatenate builds the features in one numpy step and
+      runs the actor's head on them: the same float32 inputs and network calls
+      as SB3's path (which converts, checks and flattens key by key), about
+      0.14 ms less per call. Anything else takes SB3's own ``predict``.
     """
 
     def set_training_mode(self, mode: bool) -> None:
         if self.training == mode and self.actor.training == mode and self.critic.training == mode:
             return
         super().set_training_mode(mode)
+
+    def _flat_features(self, observation) -> np.ndarray | None:
+        """The actor's input features as float32 numpy, or None where the lean path does not apply."""
+        extractor = self.actor.features_extractor
+        if not isinstance(observation, dict) or type(extractor) is not CombinedExtractor:
+            return None
+        spaces_ = self.observation_space.spaces
+        if observation.keys() != spaces_.keys() or \
+                not all(type(e) is th.nn.Flatten for e in extractor.extractors.values()):
+            return None
+        parts = []
+        for key in extractor.extractors:  # CombinedExtractor's concatenation order
+            value, space = observation[key], spaces_[key]
+            if not isinstance(value, np.ndarray) or not isinstance(space, spaces.Box) \
+                    or value.shape[1:] != space.shape or value.ndim != len(space.shape) + 1:
+                return None
+            parts.append(value.reshape(len(value), -1))
+        return np.concatenate(parts, axis=1).astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        features = self._flat_features(observation)
+        if features is None:
+            return super().predict(observation, state, episode_start, deterministic)
+        self.set_training_mode(False)
+        with th.no_grad():
+            actions = self.actor.mu(th.from_numpy(features)).numpy()
+        actions = actions.reshape((-1, *self.action_space.shape))
+        if self.squash_output:
+            actions = self.unscale_action(actions)
+        else:
+            actions = np.clip(actions, self.action_space.low, self.action_space.high)
+        return actions, state
 
 
 class CompanionDDPG(DDPG):

@@ -7,6 +7,7 @@ the names below; adding a method or an algorithm is one entry here.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 
 from stable_baselines3 import SAC, TD3
@@ -60,6 +61,37 @@ def replay_kwargs(method: Method, distance_threshold: float, terminates_on_succe
     elif cls is HerPlusReplayBuffer:
         kwargs.update(terminal_on_success=terminates_on_success)
     return kwargs
+
+
+REPLAY_PREFIX = "replay."  # a hyperparameter named replay.NAME is the replay buffer's option NAME
+_BUILT_BY_SB3 = {"self", "buffer_size", "observation_space", "action_space", "env", "device", "n_envs"}
+
+
+def _init_parameters(cls: type) -> set[str]:
+    """Keyword names ``cls(...)`` accepts, following ``**kwargs`` up the class hierarchy."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue
+        parameters = inspect.signature(klass.__init__).parameters.values()
+        names |= {p.name for p in parameters if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+        if not any(p.kind is p.VAR_KEYWORD for p in parameters):
+            break
+    return names
+
+
+def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, dict]:
+    """(the algorithm's hyperparameters, the replay buffer's ``replay.NAME`` options), names checked."""
+    options = {k[len(REPLAY_PREFIX):]: v for k, v in hyperparameters.items() if k.startswith(REPLAY_PREFIX)}
+    rest = {k: v for k, v in hyperparameters.items() if not k.startswith(REPLAY_PREFIX)}
+    if options:
+        cls = REPLAYS[method.replay][0]
+        valid = sorted(_init_parameters(cls) - _BUILT_BY_SB3)
+        unknown = sorted(set(options) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown replay option {', '.join(REPLAY_PREFIX + u for u in unknown)} for method "
+                             f"{method.name} ({cls.__name__}); choose from {', '.join(REPLAY_PREFIX + v for v in valid)}")
+    return rest, options
 
 
 class StatsTD3(RecordsTrainStats, TD3):

@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 
-from ..baselines.methods import default_algo, get_algo, get_method
+from ..baselines.methods import default_algo, get_algo, get_method, split_replay_options
 from ..environments import get_task
 
 
@@ -31,7 +31,7 @@ class RunConfig:
     def resolved(self) -> RunConfig:
         """Validated, with every default filled in (what the hash covers)."""
         spec = get_task(self.task)
-        get_method(self.method)
+        split_replay_options(get_method(self.method), dict(self.hyperparameters))  # names checked here
         algo = get_algo(self.algo or default_algo(spec.discrete))
         if algo.discrete != spec.discrete:
             kind = "discrete" if spec.discrete else "continuous"

@@ -15,7 +15,6 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
-import pandas as pd
 from filelock import FileLock, Timeout
 
 from . import checkpoint, store
@@ -61,8 +60,7 @@ def run_state(config: RunConfig, out: str | Path) -> RunState:
     metrics = folder / METRICS
     if metrics.exists():
         try:
-            frame = pd.read_parquet(metrics)
-            rows, cpu = len(frame), float(frame["wall_s"].sum()) if "wall_s" in frame else 0.0
+            rows, cpu = store.metrics_summary(metrics)
         except Exception as error:  # a truncated or foreign file: report it, leave it in place
             return RunState(config.run_id, "corrupt", 0, config.epochs, 0.0,
                             f"{metrics}: unreadable ({type(error).__name__})")

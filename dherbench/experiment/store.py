@@ -4,6 +4,10 @@
 row per epoch). A write goes to a temporary file in the same folder and is
 renamed over the old one, so a run killed at any moment leaves either the
 old file or the new one, never half of one.
+
+Parquet is written and summarised with pyarrow alone: a training process
+never imports pandas (about 40 MB of resident memory per worker); reading
+whole frames for analysis still returns pandas.
 """
 
 from __future__ import annotations
@@ -13,7 +17,8 @@ import os
 import tempfile
 from pathlib import Path
 
-import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 
 def run_dir(out: str | Path, run_id: str) -> Path:
@@ -40,9 +45,26 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def write_metrics(path: Path, rows: list[dict]) -> None:
-    frame = pd.DataFrame(rows)
-    atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False))
+    """One row per epoch; a key absent from some rows is null there."""
+    columns: dict[str, list] = {}
+    for row in rows:
+        for key in row:
+            columns.setdefault(key, [])
+    for key, values in columns.items():
+        values.extend(row.get(key) for row in rows)
+    table = pa.table(columns)
+    atomic_write(path, lambda tmp: pq.write_table(table, tmp))
 
 
-def read_metrics(path: Path) -> pd.DataFrame:
+def metrics_summary(path: Path) -> tuple[int, float]:
+    """(epochs stored, sum of their wall_s) without pandas; raises if the file is unreadable."""
+    table = pq.read_table(path)
+    wall = table.column("wall_s").to_pylist() if "wall_s" in table.column_names else []
+    return table.num_rows, float(sum(v for v in wall if v is not None))
+
+
+def read_metrics(path: Path):
+    """The metrics as a pandas DataFrame."""
+    import pandas as pd
+
     return pd.read_parquet(path)

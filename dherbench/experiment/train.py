@@ -22,7 +22,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from ..baselines.dher import DHERReplayBuffer
-from ..baselines.methods import ALGOS, METHODS, REPLAYS, replay_kwargs
+from ..baselines.methods import ALGOS, METHODS, REPLAYS, replay_kwargs, split_replay_options
 from ..environments import make_env
 from ..environments.fetch import HORIZON
 from . import checkpoint, store
@@ -84,7 +84,8 @@ def build_run(config: RunConfig) -> Run:
     eval_env = DummyVecEnv([_env_factory(config, "sparse")] * algo.n_envs)
 
     hyper = dict(algo.hyperparameters)
-    hyper.update(dict(config.hyperparameters))
+    overrides, replay_options = split_replay_options(method, dict(config.hyperparameters))
+    hyper.update(overrides)
     if "planned_total_steps" in hyper and "planned_total_steps" not in dict(config.hyperparameters):
         hyper["planned_total_steps"] = config.epochs * config.episodes_per_epoch * HORIZON
     if algo.noise_std is not None:
@@ -97,7 +98,7 @@ def build_run(config: RunConfig) -> Run:
         "MultiInputPolicy",
         train_env,
         replay_buffer_class=buffer_cls,
-        replay_buffer_kwargs=replay_kwargs(method, threshold, terminal, config.seed),
+        replay_buffer_kwargs={**replay_kwargs(method, threshold, terminal, config.seed), **replay_options},
         seed=config.seed,
         device="cpu",
         verbose=0,
