@@ -209,3 +209,42 @@ def test_observations_equal_the_plain_fetch_env_bit_for_bit(task, plain):
         o2, *_ = theirs.step(a)
         np.testing.assert_array_equal(o1["observation"], o2["observation"])
         np.testing.assert_array_equal(o1["achieved_goal"], o2["achieved_goal"])
+
+
+@pytest.mark.parametrize("task", FETCH)
+def test_envs_sharing_a_compiled_model_step_as_if_alone(task):
+    """Two envs of one process share the compiled model; interleaved stepping (and a render
+    between steps) gives each the trajectory an env with a model of its own gives."""
+    from dherbench.environments import fetch
+
+    def actions(seed):
+        return np.random.default_rng(seed).uniform(-1, 1, size=(60, 4)).astype(np.float32)
+
+    def observe(obs, reward):
+        return [obs["observation"].copy(), obs["achieved_goal"].copy(), obs["desired_goal"].copy(), np.array([reward])]
+
+    a = make_env(task, render_mode="rgb_array", width=64, height=64)
+    b = make_env(task, render_mode="rgb_array", width=64, height=64)
+    assert a.unwrapped.model is b.unwrapped.model
+    trace = [observe(a.reset(seed=1)[0], 0.0)]
+    b.reset(seed=2)
+    for x, y in zip(actions(1), actions(2)):
+        obs, reward, *_ = a.step(x)
+        trace.append(observe(obs, reward))
+        b.step(y)
+        b.render()  # writes the shared model's target site
+    saved = dict(fetch._COMPILED_MODELS)
+    fetch._COMPILED_MODELS.clear()
+    try:
+        alone = make_env(task, render_mode="rgb_array", width=64, height=64)
+        assert alone.unwrapped.model is not a.unwrapped.model
+        expected = [observe(alone.reset(seed=1)[0], 0.0)]
+        for x in actions(1):
+            obs, reward, *_ = alone.step(x)
+            expected.append(observe(obs, reward))
+    finally:
+        fetch._COMPILED_MODELS.clear()
+        fetch._COMPILED_MODELS.update(saved)
+    for got, want in zip(trace, expected):
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g, w)

@@ -113,6 +113,9 @@ class CachedJointUtils:
         return getattr(self._utils, name)
 
 
+_COMPILED_MODELS: dict[tuple, object] = {}  # this process's compiled Fetch models: (xml, width, height) -> MjModel
+
+
 class DynamicGoalMixin:
     """What the three Fetch tasks share: the moving goal, the paper's rewards, success.
 
@@ -120,6 +123,31 @@ class DynamicGoalMixin:
     """
 
     terminates_on_success = False  # Fetch episodes run to the horizon
+
+    def _initialize_simulation(self):
+        """gymnasium-robotics' own, except that the envs of one process share one compiled model per file.
+
+        A run holds four Fetch envs (two to train, two to test); each compiled
+        model (meshes included) is ~20 MB, the per-env state (``MjData``) ~0.5 MB.
+        The physics only reads the model. What writes it is the same for every
+        env (``_env_setup``'s mocap welds, the offscreen size, part of the key)
+        or render-only and re-set before each frame (the target site), so
+        observations stay bit-for-bit those of separately built envs
+        (``tests/test_fetch_tasks.py``).
+        """
+        key = (self.fullpath, self.width, self.height)
+        if key not in _COMPILED_MODELS:
+            model = self._mujoco.MjModel.from_xml_path(self.fullpath)
+            model.vis.global_.offwidth = self.width
+            model.vis.global_.offheight = self.height
+            _COMPILED_MODELS[key] = model
+        self.model = _COMPILED_MODELS[key]
+        self.data = self._mujoco.MjData(self.model)
+        self._model_names = self._utils.MujocoModelNames(self.model)
+        self._env_setup(initial_qpos=self.initial_qpos)
+        self.initial_time = self.data.time
+        self.initial_qpos = np.copy(self.data.qpos)
+        self.initial_qvel = np.copy(self.data.qvel)
 
     def _setup(self, parent, velocity, reward_type, distance_threshold, freeze_on_success, horizon, kwargs,
                pickle_args):
