@@ -3,8 +3,9 @@
 An optimisation that changes floating-point results is an option, off by
 default; this measures its effect on success (issue 6). Every variant trains
 the same configs (task, method, velocity, seeds, schedule) and differs only in
-the option; the table gives each variant's test success with 95% bootstrap
-intervals over seeds, its difference from the default, and its epoch time.
+the option; the table gives each variant's success with 95% bootstrap
+intervals over seeds and its difference from the default (speed is measured
+apart, on a quiet machine, by ``bench_training.py``).
 
     MUJOCO_GL=egl python benchmarks/bench_precision.py [--jobs 2] [--seeds 3] [--epochs 5]
 
@@ -55,9 +56,8 @@ def summarise(grid: dict, out: Path) -> None:
         "mean train success": lambda f: f["train_success_rate"].mean(),
         "final test distance (m)": lambda f: f["test_final_distance"].iloc[-1],
     }
-    print("| variant | " + " | ".join(metrics) + " | epoch s (mean) | epoch s / default |")
-    print("|---|" + "---:|" * (len(metrics) + 2))
-    base_time = np.mean([f["wall_s"].mean() for f in frames[default]])
+    print("| variant | " + " | ".join(metrics) + " |")
+    print("|---|" + "---:|" * len(metrics))
     for name, fs in frames.items():
         cells = []
         for fn in metrics.values():
@@ -67,8 +67,6 @@ def summarise(grid: dict, out: Path) -> None:
                 ref = np.array([fn(f) for f in frames[default]], dtype=float)
                 cell += f"; diff {pooled_difference([(values, ref)]).format()}"
             cells.append(cell)
-        epoch_s = np.mean([f["wall_s"].mean() for f in fs])
-        cells += [f"{epoch_s:.1f}", f"{epoch_s / base_time:.3f}"]
         print(f"| {name} | " + " | ".join(cells) + " |")
     seeds = len(next(iter(grid.values())))
     epochs = len(frames[default][0])

@@ -97,3 +97,10 @@ def test_metrics_round_trip_with_a_column_missing_from_early_rows(tmp_path):
     assert frame["epoch"].tolist() == [0, 1] and np.isnan(frame["checkpoint_s"][0])
     assert frame["checkpoint_s"][1] == 0.02 and frame["method"].tolist() == ["her", "her"]
     assert store.metrics_summary(tmp_path / "m.parquet") == (2, 0.0)
+
+
+def test_unknown_hyperparameter_is_a_one_line_cli_error_naming_the_valid_ones(tmp_path):
+    result = CliRunner().invoke(app, ["train", "--hp", "bogus=1", "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "unknown hyperparameter bogus for algo ddpg; choose from action_l2" in result.output
+    assert "batch_size" in result.output and not any(tmp_path.iterdir())

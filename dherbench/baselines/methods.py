@@ -168,6 +168,19 @@ ALGOS: dict[str, AlgoSpec] = {
 }
 
 
+_SET_BY_THE_RUN = {"self", "policy", "env", "replay_buffer_class", "replay_buffer_kwargs", "seed", "device",
+                   "verbose", "_init_setup_model", "tensorboard_log", "supported_action_spaces"}
+
+
+def check_hyperparameters(algo: AlgoSpec, names) -> None:
+    """A one-line error for an override the algorithm does not take (replay.NAME ones are checked apart)."""
+    valid = sorted(_init_parameters(algo.cls) - _SET_BY_THE_RUN)
+    unknown = sorted(n for n in names if not n.startswith(REPLAY_PREFIX) and n not in valid)
+    if unknown:
+        raise ValueError(f"unknown hyperparameter {', '.join(unknown)} for algo {algo.name}; choose from "
+                         f"{', '.join(valid)}, or replay.NAME for a replay buffer option")
+
+
 def get_method(name: str) -> Method:
     if name not in METHODS:
         raise ValueError(f"unknown method {name!r}; choose one of {', '.join(METHODS)}")

@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 
-from ..baselines.methods import default_algo, get_algo, get_method, split_replay_options
+from ..baselines.methods import check_hyperparameters, default_algo, get_algo, get_method, split_replay_options
 from ..environments import get_task
 
 
@@ -36,6 +36,7 @@ class RunConfig:
         if algo.discrete != spec.discrete:
             kind = "discrete" if spec.discrete else "continuous"
             raise ValueError(f"algo {algo.name!r} does not fit {spec.name}'s {kind} actions")
+        check_hyperparameters(algo, dict(self.hyperparameters))
         velocity = self.velocity
         if velocity is None:
             velocity = spec.parameters()["velocity"]
