@@ -91,9 +91,10 @@ def main() -> None:
     grid = configs(args.task, args.method, args.velocity, args.seeds, args.epochs)
     flat = [c for cs in zip(*grid.values()) for c in cs]  # seed-major: every variant's seed 0 first
     results = launch(flat, args.out, jobs=args.jobs)
-    failed = [r for r in results if r.get("status") == "failed"]
-    if failed:
-        raise SystemExit(f"{len(failed)} run(s) failed: see failed.json in {args.out}/runs")
+    unfinished = [r for r in results if r.get("status") not in ("done", "skipped")]
+    if unfinished:
+        raise SystemExit(f"{len(unfinished)} run(s) not finished here ({unfinished[0]['status']}): "
+                         f"see {args.out}/runs; run this again when they are")
     print(f"# {args.task} / {args.method}, velocity {args.velocity}; runs in {args.out}\n")
     summarise(grid, args.out)
 
