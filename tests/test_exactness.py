@@ -133,6 +133,10 @@ def test_fast_update_equals_reference_update(method):
         run.model.learn(total_timesteps=200, log_interval=None)  # 2 cycles of 40 updates each
         models.append(run.model)
     fast, reference = models
+    from dherbench.baselines.flat_adam import FlatAdam
+
+    assert isinstance(fast.actor.optimizer, FlatAdam) and isinstance(fast.critic.optimizer, FlatAdam)
+    assert type(reference.actor.optimizer) is th.optim.Adam
     assert fast._n_updates == reference._n_updates == 80
     for (name, a), (_, b) in zip(fast.policy.state_dict().items(), reference.policy.state_dict().items()):
         assert th.equal(a, b), name
@@ -182,3 +186,62 @@ def test_training_process_does_not_import_pandas():
     code = "import sys, dherbench.experiment.runner, dherbench.experiment.train; print('pandas' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def _mlp(seed):
+    th.manual_seed(seed)
+    return th.nn.Sequential(th.nn.Linear(16, 256), th.nn.ReLU(), th.nn.Linear(256, 256), th.nn.ReLU(),
+                            th.nn.Linear(256, 4), th.nn.Tanh())
+
+
+def _adam_steps(net, opt, steps, seed, lr=None):
+    gen = th.Generator().manual_seed(seed)
+    for i in range(steps):
+        if lr is not None and i == steps // 2:
+            opt.param_groups[0]["lr"] = lr  # SB3 sets the learning rate like this before each train call
+        x = th.randn(64, 16, generator=gen) * 10.0 ** float(th.randint(-3, 3, (1,), generator=gen))
+        opt.zero_grad()
+        net(x).pow(2).mean().backward()
+        opt.step()
+
+
+def test_flat_adam_equals_torch_adam():
+    from dherbench.baselines.flat_adam import FlatAdam
+
+    ours, theirs = _mlp(0), _mlp(0)
+    flat, stock = FlatAdam(ours.parameters(), lr=1e-3), th.optim.Adam(theirs.parameters(), lr=1e-3)
+    _adam_steps(ours, flat, 200, seed=1, lr=3e-4)
+    _adam_steps(theirs, stock, 200, seed=1, lr=3e-4)
+    for a, b in zip(ours.parameters(), theirs.parameters()):
+        assert th.equal(a, b)
+        assert th.equal(flat.state[a]["exp_avg"], stock.state[b]["exp_avg"])
+        assert th.equal(flat.state[a]["exp_avg_sq"], stock.state[b]["exp_avg_sq"])
+        assert float(flat.state[a]["step"]) == float(stock.state[b]["step"]) == 200
+
+
+def test_flat_adam_state_moves_both_ways_with_torch_adam():
+    from dherbench.baselines.flat_adam import FlatAdam
+
+    nets = [_mlp(0) for _ in range(3)]
+    first = th.optim.Adam(nets[0].parameters(), lr=1e-3)
+    _adam_steps(nets[0], first, 30, seed=2)
+    # torch Adam -> FlatAdam: continue in a fresh net and optimiser
+    nets[1].load_state_dict(nets[0].state_dict())
+    flat = FlatAdam(nets[1].parameters(), lr=1e-3)
+    flat.load_state_dict(first.state_dict())
+    # FlatAdam -> torch Adam, through a pickle as a checkpoint does
+    import pickle
+
+    from dherbench.experiment.checkpoint import _own_storage
+
+    _adam_steps(nets[1], flat, 10, seed=3)
+    _adam_steps(nets[0], first, 10, seed=3)
+    nets[2].load_state_dict(pickle.loads(pickle.dumps(_own_storage(nets[1].state_dict()))))
+    stock = th.optim.Adam(nets[2].parameters(), lr=1e-3)
+    stock.load_state_dict(pickle.loads(pickle.dumps(_own_storage(flat.state_dict()))))
+    for net, opt in ((nets[0], first), (nets[1], flat), (nets[2], stock)):
+        for p in net.parameters():
+            p.grad = None  # FlatAdam relinks a dropped gradient
+        _adam_steps(net, opt, 10, seed=4)
+    for a, b, c in zip(*(n.parameters() for n in nets)):
+        assert th.equal(a, b) and th.equal(a, c)

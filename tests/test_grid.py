@@ -89,12 +89,12 @@ def test_sigkill_mid_epoch_then_resume_equals_uninterrupted(tmp_path):
 
 def test_a_failing_run_is_recorded_and_the_grid_goes_on(tmp_path):
     good = tiny("plain", epochs=1)
-    bad = tiny("plain", epochs=1, hyperparameters=(("no_such_setting", 1),))
+    bad = tiny("plain", epochs=1, hyperparameters=(("train_freq", (50, "fortnight")),))  # SB3 raises on it
     results = launch([bad, good], tmp_path, jobs=2)
     status = {r["run_id"]: r["status"] for r in results}
     assert status == {bad.run_id: "failed", good.run_id: "done"}
     failed = json.loads((tmp_path / "runs" / bad.run_id / "failed.json").read_text())
-    assert "no_such_setting" in failed["traceback"]
+    assert "fortnight" in failed["traceback"]
     assert run_state(bad, tmp_path).state == "failed"
     # running again skips the finished run and retries the failed one
     again = {r["run_id"]: r["status"] for r in launch([bad, good], tmp_path, jobs=1)}

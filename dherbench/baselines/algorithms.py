@@ -8,8 +8,8 @@ from stock SB3 is changed; everything else is SB3's own code path:
   the target networks updated once per ``train`` call (once per cycle, after
   the cycle's batches) instead of after every batch. Its update runs a
   faster path with the same float operations (``fast_update=True``, the
-  default; ``_train_fast``), bit-identical to the plain one (``_train_reference``,
-  ``tests/test_exactness.py``).
+  default; ``_train_fast`` and ``FlatAdam``), bit-identical to the plain one
+  (``_train_reference`` with torch's Adam, ``tests/test_exactness.py``).
 - ``CompanionDQN``: the exploration schedule runs over the run's planned total
   steps, not over one ``learn`` call, so training in epochs (one ``learn`` per
   epoch, as the train loop does) keeps the companion code's schedule.
@@ -25,6 +25,8 @@ from stable_baselines3 import DDPG, DQN
 from stable_baselines3.td3.policies import MultiInputPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.utils import polyak_update
+
+from .flat_adam import FlatAdam
 
 
 class ModeCachedMultiInputPolicy(MultiInputPolicy):
@@ -101,6 +103,19 @@ class CompanionDDPG(DDPG):
             buffer_action[explore] = uniform.astype(buffer_action.dtype)
             action = self.policy.unscale_action(buffer_action)
         return action, buffer_action
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.fast_update and self._flat_adam_applies():
+            for net in (self.actor, self.critic):
+                group = net.optimizer.param_groups[0]
+                net.optimizer = FlatAdam(net.parameters(), lr=group["lr"], betas=group["betas"], eps=group["eps"])
+
+    def _flat_adam_applies(self) -> bool:
+        """torch's plain Adam (no extra options) on a DDPG whose every parameter gets a gradient each update."""
+        plain_adam = self.policy.optimizer_class is th.optim.Adam and \
+            set(self.policy.optimizer_kwargs) <= {"betas", "eps"}
+        return plain_adam and self._fast_update_applies()
 
     def _fast_update_applies(self) -> bool:
         """The fast update reads the observation features once per batch and shares them

@@ -59,12 +59,27 @@ def load_buffer_state(buffer, state: dict) -> None:
             setattr(buffer, name, value)
 
 
+def _own_storage(value):
+    """Tensors that view a larger storage, copied out: pickle writes a view's whole storage.
+
+    ``FlatAdam`` keeps each network's parameters and moments as views of one
+    flat tensor; pickled as they are, every view would carry the whole network.
+    """
+    if isinstance(value, th.Tensor):
+        return value.clone() if value.untyped_storage().nbytes() > value.nbytes else value
+    if isinstance(value, dict):
+        return {k: _own_storage(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_own_storage(v) for v in value)
+    return value
+
+
 def save(run, epoch: int, rows: list[dict], folder: Path) -> None:
     model = run.model
     state = {
         "epoch": epoch,
         "rows": rows,
-        "parameters": model.get_parameters(),
+        "parameters": _own_storage(model.get_parameters()),
         "counters": {k: getattr(model, k) for k in _MODEL_COUNTERS if hasattr(model, k)},
         "action_space_rng": copy.deepcopy(model.action_space.np_random.bit_generator.state),
         "normalizer": run.train_env.obs_rms if isinstance(run.train_env, VecNormalize) else None,
