@@ -11,12 +11,15 @@ updates (``tests/test_exactness.py``); only the time differs.
 (b) sample cost per batch of 256 for the HER / DHER / HER+ buffers;
 (c) one epoch at the paper's schedule (``--cycles`` of the 50 cycles, 2 episodes
     of 50 steps + 40 updates each, then the test episodes) split into collect /
-    sample / update / evaluate / checkpoint, for her and dher, and stock SB3
-    DDPG + HerReplayBuffer on the same envs, nets, batch and schedule;
+    sample / update / evaluate / checkpoint, for her and dher, her with the
+    inexact fused-Adam option, stock SB3 DDPG + HerReplayBuffer on the same
+    envs, nets, batch and schedule, and the floor (the epoch's updates at the
+    plain-torch cost plus its steps on a bare env); ``--rounds`` interleaved
+    rounds, each variant's fastest kept;
 (d) peak RSS of a run whose 1e6-transition buffer has every page written
     (measured in a child process per buffer, not estimated).
 
-    MUJOCO_GL=egl python benchmarks/bench_training.py [--cycles 10] [--updates 200]
+    MUJOCO_GL=egl python benchmarks/bench_training.py [--cycles 10] [--rounds 3] [--skip a,b,d]
 
 All timings use one torch thread. The machine may be shared: ratios are
 measured in the same run with interleaved rounds; absolute times are noisy.
@@ -320,16 +323,26 @@ def epoch_floor(cycles: int, test_episodes: int, rounds: int = 3) -> dict:
             "epoch": updates * update_s + steps * env_s}
 
 
-def bench_epochs(cycles: int, test_episodes: int) -> tuple[dict, list[tuple[str, float]]]:
-    results = {
-        "stock SB3 DDPG+HER": epoch_stock(cycles, test_episodes),
-        "ours her, before": epoch_ours("her", False, cycles, test_episodes),
-        "ours her, after": epoch_ours("her", True, cycles, test_episodes),
-        "ours dher, before": epoch_ours("dher", False, cycles, test_episodes),
-        "ours dher, after": epoch_ours("dher", True, cycles, test_episodes),
-        "ours her, after + fused Adam (inexact option)": epoch_ours("her", True, cycles, test_episodes, FUSED_ADAM),
-        "floor: plain-torch updates + bare env steps": epoch_floor(cycles, test_episodes),
-    }
+EPOCH_VARIANTS = {
+    "stock SB3 DDPG+HER": lambda c, t: epoch_stock(c, t),
+    "ours her, before": lambda c, t: epoch_ours("her", False, c, t),
+    "ours her, after": lambda c, t: epoch_ours("her", True, c, t),
+    "ours dher, before": lambda c, t: epoch_ours("dher", False, c, t),
+    "ours dher, after": lambda c, t: epoch_ours("dher", True, c, t),
+    "ours her, after + fused Adam (inexact option)": lambda c, t: epoch_ours("her", True, c, t, FUSED_ADAM),
+    "floor: plain-torch updates + bare env steps": lambda c, t: epoch_floor(c, t),
+}
+
+
+def bench_epochs(cycles: int, test_episodes: int, rounds: int) -> tuple[dict, list[tuple[str, float]]]:
+    """Each variant's first epoch from a fresh build, ``rounds`` times, the variants interleaved;
+    per variant the fastest round (its phases) is kept."""
+    results: dict[str, dict] = {}
+    for _ in range(rounds):
+        for name, run_epoch in EPOCH_VARIANTS.items():
+            phases = run_epoch(cycles, test_episodes)
+            if name not in results or phases["epoch"] < results[name]["epoch"]:
+                results[name] = phases
     stock = results["stock SB3 DDPG+HER"]["epoch"]
     ratios = [
         ("(c) her epoch before / stock SB3", results["ours her, before"]["epoch"] / stock),
@@ -417,7 +430,7 @@ def main() -> None:
     if "b" not in skip:
         rows += bench_sample(args.batches, args.rounds)
     if "c" not in skip:
-        phases, ratios = bench_epochs(args.cycles, args.test_episodes)
+        phases, ratios = bench_epochs(args.cycles, args.test_episodes, args.rounds)
         rows += ratios
     if "d" not in skip:
         rows += bench_rss()
@@ -428,7 +441,7 @@ def main() -> None:
     if phases:
         print()
         print(f"Epoch phases (s), {args.cycles} cycles x (2 episodes of 50 steps + 40 updates), "
-              f"{args.test_episodes} test episodes:")
+              f"{args.test_episodes} test episodes; fastest of {args.rounds} interleaved rounds:")
         print()
         keys = ["collect", "sample", "update", "evaluate", "checkpoint", "epoch"]
         print("| run | " + " | ".join(keys) + " |")
