@@ -11,8 +11,8 @@ updates (``tests/test_exactness.py``); only the time differs.
 (b) sample cost per batch of 256 for the HER / DHER / HER+ buffers;
 (c) one epoch at the paper's schedule (``--cycles`` of the 50 cycles, 2 episodes
     of 50 steps + 40 updates each, then the test episodes) split into collect /
-    sample / update / evaluate / checkpoint, for her and dher, her with the
-    inexact fused-Adam option, stock SB3 DDPG + HerReplayBuffer on the same
+    sample / update / evaluate / checkpoint, for each of the six methods, her
+    with the inexact fused-Adam option, stock SB3 DDPG + HerReplayBuffer on the same
     envs, nets, batch and schedule, and the floor (the epoch's updates at the
     plain-torch cost plus its steps on a bare env); ``--rounds`` interleaved
     rounds, each variant's fastest kept;
@@ -329,6 +329,10 @@ EPOCH_VARIANTS = {
     "ours her, after": lambda c, t: epoch_ours("her", True, c, t),
     "ours dher, before": lambda c, t: epoch_ours("dher", False, c, t),
     "ours dher, after": lambda c, t: epoch_ours("dher", True, c, t),
+    "ours herplus, after": lambda c, t: epoch_ours("herplus", True, c, t),
+    "ours plain (DDPG), after": lambda c, t: epoch_ours("plain", True, c, t),
+    "ours dense, after": lambda c, t: epoch_ours("dense", True, c, t),
+    "ours dense2, after": lambda c, t: epoch_ours("dense2", True, c, t),
     "ours her, after + fused Adam (inexact option)": lambda c, t: epoch_ours("her", True, c, t, FUSED_ADAM),
     "floor: plain-torch updates + bare env steps": lambda c, t: epoch_floor(c, t),
 }
@@ -350,6 +354,8 @@ def bench_epochs(cycles: int, test_episodes: int, rounds: int) -> tuple[dict, li
         ("(c) dher epoch before / her before", results["ours dher, before"]["epoch"] / results["ours her, before"]["epoch"]),
         ("(c) dher epoch after / her after", results["ours dher, after"]["epoch"] / results["ours her, after"]["epoch"]),
         ("(c) her epoch after / before", results["ours her, after"]["epoch"] / results["ours her, before"]["epoch"]),
+        *[(f"(c) {m} epoch after / her after", results[f"ours {m}, after"]["epoch"] / results["ours her, after"]["epoch"])
+          for m in ("herplus", "plain (DDPG)", "dense", "dense2")],
         ("(c) her epoch after + fused Adam (inexact) / stock SB3",
          results["ours her, after + fused Adam (inexact option)"]["epoch"] / stock),
         ("(c) floor (plain-torch updates + bare env steps) / stock SB3",
