@@ -172,10 +172,11 @@ _SET_BY_THE_RUN = {"self", "policy", "env", "replay_buffer_class", "replay_buffe
                    "verbose", "_init_setup_model", "tensorboard_log", "supported_action_spaces"}
 
 
-def check_hyperparameters(algo: AlgoSpec, names) -> None:
-    """A one-line error for an override the algorithm does not take (replay.NAME ones are checked apart)."""
+def check_overrides(method: Method, algo: AlgoSpec, hyperparameters: dict) -> None:
+    """One-line errors for an override the algorithm (NAME) or the method's buffer (replay.NAME) does not take."""
+    algo_overrides, _ = split_replay_options(method, hyperparameters)
     valid = sorted(_init_parameters(algo.cls) - _SET_BY_THE_RUN)
-    unknown = sorted(n for n in names if not n.startswith(REPLAY_PREFIX) and n not in valid)
+    unknown = sorted(set(algo_overrides) - set(valid))
     if unknown:
         raise ValueError(f"unknown hyperparameter {', '.join(unknown)} for algo {algo.name}; choose from "
                          f"{', '.join(valid)}, or replay.NAME for a replay buffer option")

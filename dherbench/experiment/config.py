@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 
-from ..baselines.methods import check_hyperparameters, default_algo, get_algo, get_method, split_replay_options
+from ..baselines.methods import check_overrides, default_algo, get_algo, get_method
 from ..environments import get_task
 
 
@@ -31,12 +31,12 @@ class RunConfig:
     def resolved(self) -> RunConfig:
         """Validated, with every default filled in (what the hash covers)."""
         spec = get_task(self.task)
-        split_replay_options(get_method(self.method), dict(self.hyperparameters))  # names checked here
+        method = get_method(self.method)
         algo = get_algo(self.algo or default_algo(spec.discrete))
         if algo.discrete != spec.discrete:
             kind = "discrete" if spec.discrete else "continuous"
             raise ValueError(f"algo {algo.name!r} does not fit {spec.name}'s {kind} actions")
-        check_hyperparameters(algo, dict(self.hyperparameters))
+        check_overrides(method, algo, dict(self.hyperparameters))
         velocity = self.velocity
         if velocity is None:
             velocity = spec.parameters()["velocity"]
