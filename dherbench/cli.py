@@ -31,7 +31,7 @@ def envs() -> None:
     for spec in TASKS.values():
         params = ", ".join(f"{k}={v!r}" for k, v in spec.parameters().items())
         vmax = "-" if spec.max_velocity is None else f"{spec.max_velocity:.4f}"
-        table.add_row(spec.name, spec.env_id, spec.paper_name, "DQN" if spec.discrete else "DDPG", vmax, params)
+        table.add_row(spec.name, spec.env_id, spec.paper_name, ALGOS[spec.default_algo].label, vmax, params)
     console.print(table)
 
 
@@ -250,13 +250,13 @@ def status(
     smoke: bool = typer.Option(False),
 ) -> None:
     """Per run: done / running / partial (epoch k of E) / failed / missing / corrupt, and CPU time."""
-    from .experiment.config import RunConfig
+    from .experiment.config import StoredRun
     from .experiment.plan import plan
 
     if grid is None:
         import json
 
-        runs = [RunConfig.from_dict({k: v for k, v in json.loads(p.read_text()).items() if k != "run_id"})
+        runs = [StoredRun.from_stored(json.loads(p.read_text()), p.parent.name)
                 for p in sorted(out.glob("runs/*/config.json"))]
         name = str(out)
     else:
@@ -278,6 +278,29 @@ def status(
     spent = sum(s.cpu_s for s in states)
     console.print(", ".join(f"{n} {k}" for k, n in sorted(counts.items())) +
                   f"; {_hours(spent)} spent, about {_hours(left)} left")
+
+
+@app.command()
+def migrate(
+    results: list[Path] = typer.Option(None, "--results", help="results folder(s) to re-key (repeatable); default: "
+                                       "results/ and every benchmarks/results/*/ here"),
+    dry_run: bool = typer.Option(False, help="say what would be done, change nothing"),
+) -> None:
+    """Re-key stored runs under the current run-id rule, from their own config.json; says what it did per run."""
+    from .experiment.migrate import migrate_folder
+
+    folders = results or [Path("results"), *sorted(Path("benchmarks/results").glob("*/"))]
+    folders = [f for f in folders if (f / "runs").is_dir()]
+    if not folders:
+        _fail("no results folder with runs/ found; give one with --results")
+    counts: dict[str, int] = {}
+    for folder in folders:
+        for migration in migrate_folder(folder, dry_run=dry_run):
+            typer.echo(migration.line())
+            counts[migration.action] = counts.get(migration.action, 0) + 1
+    typer.echo(", ".join(f"{n} {action}" for action, n in sorted(counts.items())) or "no runs")
+    if counts.get("refused"):
+        raise typer.Exit(1)
 
 
 # --- analysis commands: plot, report, render (dherbench.analysis) -------------------------------------------

@@ -1,7 +1,8 @@
 """The optimised training paths give bit-for-bit what the reference paths give.
 
-Reference paths: SB3's own ``HerReplayBuffer.sample``; the DHER / HER+ buffers
-with ``reference_sampling=True``; ``CompanionDDPG(fast_update=False)``.
+Reference paths (``oracles.py``): SB3's own ``HerReplayBuffer.sample``; DHER's
+and HER+'s sampling written plainly; the DDPG update written through SB3's
+policy calls with torch's Adam.
 """
 
 import numpy as np
@@ -17,6 +18,8 @@ from dherbench.environments import make_env
 from dherbench.experiment import checkpoint
 from dherbench.experiment.config import RunConfig
 from dherbench.experiment.train import build_run
+
+from oracles import REFERENCE_SAMPLING, plain_ddpg_train, use_torch_adam
 
 
 @pytest.fixture(scope="module")
@@ -100,18 +103,16 @@ def test_her_batches_equal_stock_sb3(venv):
 @pytest.mark.parametrize("cls", [DHERReplayBuffer, HerPlusReplayBuffer])
 def test_relabelling_buffers_equal_their_reference_sampling(venv, cls):
     kwargs = {"distance_threshold": 0.05} if cls is DHERReplayBuffer else {}  # 0.05: matches in few episodes
-    buffer = make(cls, venv, size=600, **kwargs)
-    feed(venv, [buffer], 500, seed=1)
+    oracle_cls = REFERENCE_SAMPLING["dher" if cls is DHERReplayBuffer else "herplus"]
+    buffer, oracle = make(cls, venv, size=600, **kwargs), make(oracle_cls, venv, size=600, **kwargs)
+    feed(venv, [buffer, oracle], 500, seed=1)
     if cls is DHERReplayBuffer:
-        assert len(buffer.index) > 0
+        assert len(buffer.index) > 0 and np.array_equal(buffer.index.matches, oracle.index.matches)
     for seed in range(5):
-        batches = []
-        for reference in (True, False):
-            buffer.reference_sampling = reference
-            np.random.seed(seed)
-            batches.append(buffer.sample(256, env=venv))
-        assert_same_samples(*batches)
-    buffer.reference_sampling = False
+        np.random.seed(seed)
+        expected = oracle.sample(256, env=venv)
+        np.random.seed(seed)
+        assert_same_samples(expected, buffer.sample(256, env=venv))
     # a checkpoint restore into a fresh buffer (derived caches rebuilt) samples the same
     fresh = make(cls, venv, size=600, **kwargs)
     checkpoint.load_buffer_state(fresh, checkpoint.buffer_state(buffer))
@@ -122,14 +123,22 @@ def test_relabelling_buffers_equal_their_reference_sampling(venv, cls):
 
 
 @pytest.mark.parametrize("method", ["her", "dher"])
-def test_fast_update_equals_reference_update(method):
+def test_fast_update_equals_reference_update(method, monkeypatch):
     models = []
     for fast in (True, False):
         config = RunConfig("dy-reaching", method, epochs=1, episodes_per_epoch=4, test_episodes=2,
-                           hyperparameters=(("buffer_size", 2000), ("fast_update", fast)))
+                           hyperparameters=(("buffer_size", 2000),))
+        if not fast:  # the oracle: plain sampling, the plain update, torch's Adam
+            from dherbench.baselines import methods
+
+            replay = methods.REPLAYS[method]
+            oracle = f"oracles:{REFERENCE_SAMPLING[method].__name__}"
+            monkeypatch.setitem(methods.REPLAYS, method, methods.Replay(oracle, replay.options))
         run = build_run(config)
-        if not fast and hasattr(run.model.replay_buffer, "reference_sampling"):
-            run.model.replay_buffer.reference_sampling = True
+        if not fast:
+            use_torch_adam(run.model)
+            run.model.train = lambda gradient_steps, batch_size=100, m=run.model: plain_ddpg_train(
+                m, gradient_steps, batch_size)
         run.model.learn(total_timesteps=200, log_interval=None)  # 2 cycles of 40 updates each
         models.append(run.model)
     fast, reference = models

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import dherbench  # noqa: F401  (registers the tasks)
 from dherbench.environments import TASKS, CircleLaw, LineLaw, make_env
-from dherbench.environments.fetch import REACH_REGION, TABLE_REGION
+from dherbench.environments.fetch_base import REACH_REGION, TABLE_REGION
 
 FETCH = ["dy-reaching", "dy-circling", "dy-pushing"]
 SWEEP = (0.001, 0.011, 0.016)
@@ -38,8 +38,10 @@ def test_env_checker_passes(task):
 
 def test_make_by_gymnasium_id_with_velocity():
     env = gym.make("dherbench/DyReaching-v0", velocity=0.016)
-    assert env.spec.max_episode_steps == 50
-    assert env.unwrapped.velocity == 0.016
+    assert env.unwrapped.velocity == 0.016 and env.unwrapped.horizon == 50
+    env.reset(seed=0)
+    truncated = [env.step(env.action_space.sample())[3] for _ in range(50)]
+    assert truncated == [False] * 49 + [True]  # the task ends its own episodes at its horizon
 
 
 @pytest.mark.parametrize("task", list(TASKS))
@@ -215,7 +217,7 @@ def test_observations_equal_the_plain_fetch_env_bit_for_bit(task, plain):
 def test_envs_sharing_a_compiled_model_step_as_if_alone(task):
     """Two envs of one process share the compiled model; interleaved stepping (and a render
     between steps) gives each the trajectory an env with a model of its own gives."""
-    from dherbench.environments import fetch
+    from dherbench.environments import fetch_base as fetch
 
     def actions(seed):
         return np.random.default_rng(seed).uniform(-1, 1, size=(60, 4)).astype(np.float32)

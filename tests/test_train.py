@@ -63,7 +63,12 @@ def test_run_id_ignores_spelled_out_defaults():
         (["--velocity", "nan"], "velocity must be a finite number > 0"),
         (["--velocity", "0"], "velocity must be a finite number > 0"),
         (["--task", "dy-pushing", "--velocity", "0.016"], r"valid range (0, 0.0130]"),
-        (["--algo", "dqn"], "does not fit dy-reaching's continuous actions"),
+        (["--algo", "dqn"], "algo 'dqn' needs discrete actions, which dy-reaching does not have; use ddpg"),
+        (["--test-episodes", "0"], "test_episodes must be an integer >= 1, got 0"),
+        (["--episodes-per-epoch", "0"], "episodes_per_epoch must be an integer >= 1, got 0"),
+        (["--episodes-per-epoch", "3"], "episodes_per_epoch must be a multiple of 2 for ddpg"),
+        (["--task", "dy-snake", "--velocity", "0.5"], "velocity on dy-snake is whole cells per step"),
+        (["--task", "dy-snake", "--velocity", "1.7"], "velocity on dy-snake is whole cells per step"),
         (["--epochs", "0"], "epochs must be an integer >= 1"),
     ],
 )
@@ -89,14 +94,29 @@ def test_replay_options_reach_the_buffer_and_bad_names_are_one_line_errors():
 def test_metrics_round_trip_with_a_column_missing_from_early_rows(tmp_path):
     from dherbench.experiment import store
 
-    rows = [{"epoch": 0, "test_success_rate": 0.5, "method": "her"},
+    rows = [{"epoch": 0, "test_success_rate": 0.5, "method": "her", "extra_metric": 3},
             {"epoch": 1, "test_success_rate": 1.0, "method": "her", "checkpoint_s": 0.02}]
     store.write_metrics(tmp_path / "m.parquet", rows)
     frame = store.read_metrics(tmp_path / "m.parquet")
-    assert list(frame.columns) == ["epoch", "test_success_rate", "method", "checkpoint_s"]
+    assert list(frame.columns) == [f.name for f in store.METRICS_SCHEMA] + ["extra_metric"]
+    assert str(frame["epoch"].dtype) == "int64" and str(frame["velocity"].dtype) == "float64"
     assert frame["epoch"].tolist() == [0, 1] and np.isnan(frame["checkpoint_s"][0])
     assert frame["checkpoint_s"][1] == 0.02 and frame["method"].tolist() == ["her", "her"]
+    assert frame["dher_matches"].tolist() == [0, 0] and frame["extra_metric"].tolist()[0] == 3
     assert store.metrics_summary(tmp_path / "m.parquet") == (2, 0.0)
+
+
+def test_every_run_writes_the_declared_schema(tmp_path):
+    import pyarrow.parquet as pq
+
+    from dherbench.experiment import store
+
+    for method in ("her", "dher"):
+        config = _tiny("dy-reaching", method)
+        train(config, out=tmp_path)
+        schema = pq.read_schema(store.run_dir(tmp_path, config.run_id) / store.METRICS)
+        assert schema.names == store.METRICS_SCHEMA.names
+        assert [f.type for f in schema] == [f.type for f in store.METRICS_SCHEMA]
 
 
 def test_unknown_hyperparameter_is_a_one_line_cli_error_naming_the_valid_ones(tmp_path):

@@ -88,7 +88,7 @@ def expected_seeds(grid_name: str) -> dict[tuple[str, str, float], set[int]]:
     from ..experiment.grid import expand, load_grid
 
     try:
-        runs, _ = expand(load_grid(grid_name))
+        runs, _ = expand(load_grid(grid_name), resolve=False)
     except ValueError:  # a grid file removed or broken: nothing is expected
         return {}
     cells: dict[tuple[str, str, float], set[int]] = {}

@@ -38,8 +38,24 @@ def _empty_frame() -> pd.DataFrame:
 
 
 def _schedule_key(config: dict) -> str:
-    keys = ("algo", "epochs", "episodes_per_epoch", "test_episodes", "hyperparameters", "env_kwargs")
-    return json.dumps({k: config.get(k) for k in keys}, sort_keys=True, default=str)
+    """What must be equal for runs of different methods and seeds to be compared in one figure.
+
+    From the effective configuration: everything but the seed, the cell's own values
+    (velocity; the reward type and replay buffer, which the method decides), plus the
+    replay options the run overrode. Runs stored before effective configurations were
+    recorded fall back to their request.
+    """
+    effective = config.get("effective")
+    if not isinstance(effective, dict):
+        keys = ("algo", "epochs", "episodes_per_epoch", "test_episodes", "hyperparameters", "env_kwargs")
+        return json.dumps({k: config.get(k) for k in keys}, sort_keys=True, default=str)
+    shared = {k: v for k, v in effective.items() if k not in ("seed", "replay")}
+    task = dict(shared.get("task", {}))
+    task["parameters"] = {k: v for k, v in task.get("parameters", {}).items() if k not in ("velocity", "reward_type")}
+    shared["task"] = task
+    hyper = config.get("hyperparameters", {}) if isinstance(config.get("hyperparameters"), dict) else {}
+    shared["replay_overrides"] = {k: v for k, v in hyper.items() if k.startswith("replay.")}
+    return json.dumps(shared, sort_keys=True, default=str)
 
 
 def _read_run(folder: Path) -> pd.DataFrame:

@@ -25,9 +25,6 @@ from ..experiment import store
 DEFAULT_NAME = "policy.gif"
 FPS = 12  # about real time for Fetch (20 substeps x 2 ms = 0.04 s a step, shown at 1/12 s)
 HOLD = 4  # frames the last image of an episode is held, so the outcome can be seen
-# Closer than gymnasium-robotics' default (distance 2.5), looking across the table so the
-# goal's path along +y runs left to right and the goal stays visible at 240 x 240.
-FETCH_CAMERA = {"distance": 1.5, "azimuth": 160.0, "elevation": -30.0, "lookat": np.array([1.3, 0.75, 0.5])}
 
 
 @dataclass
@@ -68,9 +65,10 @@ def _load_policy(folder: Path, env):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from ..baselines.methods import get_algo
+    from ..environments import get_task
 
     config = json.loads((folder / "config.json").read_text())
-    get_algo(config.get("algo") or ("dqn" if config.get("task") == "dy-snake" else "ddpg"))  # a known algorithm
+    get_algo(config.get("algo") or get_task(config.get("task", "")).default_algo)  # a known algorithm
     data, params, _ = load_from_zip_file(folder / "model.zip", device="cpu", print_system_info=False)
     if not data or "policy" not in (params or {}):
         raise ValueError(f"run {folder.name}: model.zip holds no policy")
@@ -93,12 +91,8 @@ def _make_env(config: dict, size: int):
     kwargs = dict(config.get("env_kwargs") or {})
     if config.get("velocity") is not None:
         kwargs["velocity"] = config["velocity"]
-    if not spec.discrete:
-        os.environ.setdefault("MUJOCO_GL", "egl")  # read when the first renderer is made
-        kwargs.setdefault("width", size)
-        kwargs.setdefault("height", size)
-        kwargs.setdefault("default_camera_config", FETCH_CAMERA)
-    return make_env(spec.name, render_mode="rgb_array", **kwargs)
+    os.environ.setdefault("MUJOCO_GL", "egl")  # read when the first MuJoCo renderer is made
+    return make_env(spec.name, render_mode="rgb_array", **{**spec.rendering(size), **kwargs})
 
 
 def _upscale(frame: np.ndarray, size: int) -> np.ndarray:

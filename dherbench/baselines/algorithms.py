@@ -6,10 +6,10 @@ from stock SB3 is changed; everything else is SB3's own code path:
 - ``CompanionDDPG``: random_eps exploration on top of Gaussian noise; an
   action L2 penalty in the actor loss; target Q clipped to [-1/(1-gamma), 0];
   the target networks updated once per ``train`` call (once per cycle, after
-  the cycle's batches) instead of after every batch. Its update runs a
-  faster path with the same float operations (``fast_update=True``, the
-  default; ``_train_fast`` and ``FlatAdam``), bit-identical to the plain one
-  (``_train_reference`` with torch's Adam, ``tests/test_exactness.py``).
+  the cycle's batches) instead of after every batch. Its one update path does
+  the same float operations as a plain write-up through SB3's policy calls with
+  torch's Adam (``tests/oracles.py``), bit for bit (``tests/test_exactness.py``),
+  with less work around them (``train``, ``FlatAdam``).
 - ``CompanionDQN``: the exploration schedule runs over the run's planned total
   steps, not over one ``learn`` call, so training in epochs (one ``learn`` per
   epoch, as the train loop does) keeps the companion code's schedule.
@@ -21,11 +21,12 @@ import numpy as np
 import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
-from stable_baselines3 import DDPG, DQN
+from stable_baselines3 import DDPG, DQN, SAC, TD3
 from stable_baselines3.td3.policies import MultiInputPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.utils import polyak_update
 
+from ..seam import sb3
 from .flat_adam import FlatAdam
 
 
@@ -86,10 +87,8 @@ class CompanionDDPG(DDPG):
 
     policy_aliases = {**DDPG.policy_aliases, "MultiInputPolicy": ModeCachedMultiInputPolicy}
 
-    def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True,
-                 fast_update: bool = True, **kwargs):
+    def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True, **kwargs):
         self.random_eps = float(random_eps)
-        self.fast_update = bool(fast_update)
         self.action_l2 = float(action_l2)
         self.clip_return = bool(clip_return)
         super().__init__(*args, **kwargs)
@@ -106,70 +105,75 @@ class CompanionDDPG(DDPG):
 
     def _setup_model(self) -> None:
         super()._setup_model()
-        if self.fast_update and self._flat_adam_applies():
+        if self._plain_adam():
             for net in (self.actor, self.critic):
                 group = net.optimizer.param_groups[0]
                 net.optimizer = FlatAdam(net.parameters(), lr=group["lr"], betas=group["betas"], eps=group["eps"])
 
-    def _flat_adam_applies(self) -> bool:
-        """torch's plain Adam (no extra options) on a DDPG whose every parameter gets a gradient each update."""
-        plain_adam = self.policy.optimizer_class is th.optim.Adam and \
-            set(self.policy.optimizer_kwargs) <= {"betas", "eps"}
-        return plain_adam and self._fast_update_applies()
+    def _plain_adam(self) -> bool:
+        """torch's plain Adam (no extra options) on nets whose every parameter gets a gradient each update:
+        ``FlatAdam`` computes the same numbers faster (``flat_adam``)."""
+        return self.policy.optimizer_class is th.optim.Adam and set(self.policy.optimizer_kwargs) <= {"betas", "eps"} \
+            and self._shared_features()
 
-    def _fast_update_applies(self) -> bool:
-        """The fast update reads the observation features once per batch and shares them
-        between actor, critic and their targets; that is exact when every features
-        extractor is a parameter-free flatten/concatenate of the same observation space."""
+    def _shared_features(self) -> bool:
+        """Whether actor, critic and their targets may share one features tensor per batch.
+
+        Exact when every features extractor is a parameter-free flatten/concatenate
+        (SB3's default for Box and Dict observations): they all compute the same
+        function of the same observation. Otherwise each network extracts its own.
+        """
         extractors = [m.features_extractor for m in (self.actor, self.actor_target, self.critic, self.critic_target)]
-        return (
-            all(type(e) in (CombinedExtractor, FlattenExtractor) for e in extractors)
+        return all(type(e) in (CombinedExtractor, FlattenExtractor) for e in extractors) \
             and all(not any(True for _ in e.parameters()) for e in extractors)
-            and len(self.critic.q_networks) == 1
-        )
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        if self.fast_update and self._fast_update_applies():
-            return self._train_fast(gradient_steps, batch_size)
-        return self._train_reference(gradient_steps, batch_size)
+        """The companion code's DDPG update: ``gradient_steps`` batches, then one target update.
 
-    def _train_fast(self, gradient_steps: int, batch_size: int) -> None:
-        """``_train_reference`` with the same float operations, less work around them (exact):
+        Per batch: critic to the clipped one-step target, then actor on
+        -Q(s, pi(s)) + action_l2 * mean(pi(s)^2). The same float operations as
+        the plain write-up through SB3's policy calls (``tests/oracles.py``, which
+        ``tests/test_exactness.py`` holds this against), with less work around them:
 
-        - the observation features (the flattened, concatenated Dict) are built once
-          per batch for obs and once for next_obs instead of once per network call;
+        - with parameter-free extractors the observation features are built once
+          per batch for obs and once for next_obs, not once per network call;
         - the actor loss is back-propagated into the actor's parameters only
-          (``backward(inputs=...)``); the reference also accumulates gradients into the
-          critic's parameters, which its next ``zero_grad`` throws away unused;
+          (``backward(inputs=...)``); the plain version also accumulates gradients
+          into the critic's, which its next ``zero_grad`` throws away unused;
         - losses are kept as tensors and read once at the end.
         """
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         clip_low = -1.0 / (1.0 - self.gamma)
-        actor, critic = self.actor, self.critic
-        q_net, q_target = critic.q_networks[0], self.critic_target.q_networks[0]
+        actor, critic, actor_target, critic_target = self.actor, self.critic, self.actor_target, self.critic_target
+        q_net, q_target = critic.q_networks[0], critic_target.q_networks[0]
+        shared = self._shared_features()
         actor_params = list(actor.parameters())
         critic_losses, actor_losses = [], []
         for _ in range(gradient_steps):
-            self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
+            sb3.count_update(self)
+            data = self.replay_buffer.sample(batch_size, env=sb3.vec_normalize_env(self))
             features = actor.extract_features(data.observations, actor.features_extractor)
+            critic_features = features if shared else critic.extract_features(data.observations,
+                                                                                critic.features_extractor)
             with th.no_grad():
-                next_features = self.actor_target.extract_features(data.next_observations,
-                                                                   self.actor_target.features_extractor)
-                next_actions = self.actor_target.mu(next_features)
+                next_features = actor_target.extract_features(data.next_observations, actor_target.features_extractor)
+                next_actions = actor_target.mu(next_features)
+                if not shared:
+                    next_features = critic_target.extract_features(data.next_observations,
+                                                                   critic_target.features_extractor)
                 next_q = q_target(th.cat([next_features, next_actions], dim=1))
                 target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
                 if self.clip_return:
                     target_q = target_q.clamp(clip_low, 0.0)
-            current_q = q_net(th.cat([features, data.actions], dim=1))
+            current_q = q_net(th.cat([critic_features, data.actions], dim=1))
             critic_loss = F.mse_loss(current_q, target_q)
             critic.optimizer.zero_grad()
             critic_loss.backward()
             critic.optimizer.step()
 
             pi = actor.mu(features)
-            actor_loss = -q_net(th.cat([features, pi], dim=1)).mean()
+            actor_loss = -q_net(th.cat([critic_features.detach(), pi], dim=1)).mean()
             actor_loss = actor_loss + self.action_l2 * pi.pow(2).mean()
             actor.optimizer.zero_grad()
             actor_loss.backward(inputs=actor_params)
@@ -177,52 +181,13 @@ class CompanionDDPG(DDPG):
 
             critic_losses.append(critic_loss.detach())
             actor_losses.append(actor_loss.detach())
-        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-        self._log_train(critic_losses, actor_losses)
-
-    def _log_train(self, critic_losses, actor_losses) -> None:
+        # once per cycle, as the companion code does
+        polyak_update(critic.parameters(), critic_target.parameters(), self.tau)
+        polyak_update(actor.parameters(), actor_target.parameters(), self.tau)
         # float32 losses to python floats, then the mean in float64: as ``.item()`` + np.mean
         critic_losses = th.stack(critic_losses).tolist() if critic_losses else []
         actor_losses = th.stack(actor_losses).tolist() if actor_losses else []
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
-        self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
-
-    def _train_reference(self, gradient_steps: int, batch_size: int = 100) -> None:
-        """The update written plainly through SB3's policy calls (the reference for the fast one)."""
-        self.policy.set_training_mode(True)
-        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        clip_low = -1.0 / (1.0 - self.gamma)
-        critic_losses, actor_losses = [], []
-        for _ in range(gradient_steps):
-            self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            with th.no_grad():
-                next_actions = self.actor_target(data.next_observations)
-                next_q = self.critic_target(data.next_observations, next_actions)[0]
-                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
-                if self.clip_return:
-                    target_q = target_q.clamp(clip_low, 0.0)
-            current_q = self.critic(data.observations, data.actions)[0]
-            critic_loss = F.mse_loss(current_q, target_q)
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-
-            pi = self.actor(data.observations)
-            actor_loss = -self.critic.q1_forward(data.observations, pi).mean()
-            actor_loss = actor_loss + self.action_l2 * pi.pow(2).mean()
-            self.actor.optimizer.zero_grad()
-            actor_loss.backward()
-            self.actor.optimizer.step()
-
-            critic_losses.append(critic_loss.item())
-            actor_losses.append(actor_loss.item())
-        # once per cycle, as the companion code does
-        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/n_updates", sb3.n_updates(self), exclude="tensorboard")
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
         self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
 
@@ -250,7 +215,7 @@ class RecordsTrainStats:
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         super().train(gradient_steps, batch_size)
-        values = self.logger.name_to_value
+        values = sb3.logged_values(self.logger)
         stats = getattr(self, "_train_stats", None)
         if stats is None:
             stats = self._train_stats = {name: [] for name in self.LOSS_KEYS}
@@ -263,3 +228,19 @@ class RecordsTrainStats:
         stats = getattr(self, "_train_stats", None) or {name: [] for name in self.LOSS_KEYS}
         self._train_stats = {name: [] for name in self.LOSS_KEYS}
         return {name: float(np.mean(v)) if v else float("nan") for name, v in stats.items()}
+
+
+class StatsTD3(RecordsTrainStats, TD3):
+    pass
+
+
+class StatsSAC(RecordsTrainStats, SAC):
+    pass
+
+
+class StatsCompanionDDPG(RecordsTrainStats, CompanionDDPG):
+    pass
+
+
+class StatsCompanionDQN(RecordsTrainStats, CompanionDQN):
+    pass

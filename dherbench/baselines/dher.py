@@ -23,34 +23,36 @@ from collections import deque
 from typing import Any
 
 import numpy as np
-import torch as th
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
+from ..seam import sb3
 from .dher_search import MatchIndex
 from .fast_buffer import FastHerReplayBuffer
-from .relabel import relabelled_dones, task_rewards, to_samples
+from .relabel import relabelled_dones, task_rewards
 
 
 class DHERReplayBuffer(FastHerReplayBuffer):
     """Replay buffer with DHER's experience assembly, for any SB3 off-policy algorithm.
 
-    :param distance_threshold: the task's success tolerance (0 on a grid).
+    An SB3 user passes ``replay_buffer_class=DHERReplayBuffer`` and, in
+    ``replay_buffer_kwargs``, the task facts (``contract``) and any option:
+
+    :param distance_threshold: the task's success tolerance (0 on a grid); two goals
+        match when they are at most this far apart.
+    :param terminal_on_success: mark an assembled success as terminal (tasks whose
+        episodes end on success, e.g. Dy-Snake).
+    :param seed: seed of the match index's own generator (which matches it keeps past ``max_matches``).
     :param future_p: the companion code's assembled share before the success discount.
     :param success_window: episodes over which the recent success rate is taken.
     :param max_matches: bound on stored matches (a uniform sample is kept past it).
-    :param terminal_on_success: mark an assembled success as terminal (tasks whose
-        episodes end on success, e.g. Dy-Snake).
     """
 
     def __init__(
         self,
         *args,
-        distance_threshold: float = 0.01,
         future_p: float = 0.8,
         success_window: int = 100,
         max_matches: int = 1_000_000,
-        terminal_on_success: bool = False,
-        index_seed: int = 0,
         **kwargs,
     ):
         kwargs.setdefault("n_sampled_goal", 4)  # unused: DHER replaces HER's sampling
@@ -58,9 +60,9 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         if not 0.0 <= future_p <= 1.0:
             raise ValueError(f"future_p must be in [0, 1], got {future_p}")
         self.future_p = float(future_p)
-        self.terminal_on_success = bool(terminal_on_success)
         goal_dim = self.obs_shape["desired_goal"][0]
-        self.index = MatchIndex(goal_dim, distance_threshold, max_matches=max_matches, seed=index_seed)
+        self.index = MatchIndex(goal_dim, self.distance_threshold, max_matches=max_matches,
+                                seed=0 if self.seed is None else self.seed)
         self.recent_success = deque(maxlen=int(success_window))
         # episode bookkeeping: which episode id each stored transition belongs to
         self.slot_episode = np.full((self.buffer_size, self.n_envs), -1, dtype=np.int64)
@@ -95,7 +97,7 @@ class DHERReplayBuffer(FastHerReplayBuffer):
                 self.index.remove_episode(old)
             self.slot_episode[self.pos, env_idx] = self._current_id[env_idx]
             self._current_success[env_idx] |= bool(infos[env_idx].get("is_success", False))
-        start = self._current_ep_start.copy()
+        start = sb3.current_episode_starts(self).copy()
         super().add(obs, next_obs, action, reward, done, infos)
         for env_idx in np.flatnonzero(done):
             self._end_episode(int(env_idx), int(start[env_idx]))
@@ -133,10 +135,13 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         self.assembled_drawn = self.samples_drawn = 0
         return fraction
 
+    def epoch_metrics(self) -> dict[str, float]:
+        """Matches held and found so far, and the assembled share of the batches drawn since the last call."""
+        return {"dher_matches": int(len(self.index)), "dher_matches_found": int(self.index.total_found),
+                "dher_assembled_fraction": float(self.pop_assembled_fraction())}
+
     # sampling ----------------------------------------------------------------
     def sample(self, batch_size: int, env=None) -> DictReplayBufferSamples:
-        if self.reference_sampling:
-            return self._reference_sample(batch_size, env)
         matches = self.index.matches
         n_assembled = int(self.future_p * (1.0 - self.recent_success_rate) * batch_size) if len(matches) else 0
         self.samples_drawn += batch_size
@@ -146,29 +151,6 @@ class DHERReplayBuffer(FastHerReplayBuffer):
             return self._pack([real], env)
         rows = matches[np.random.randint(len(matches), size=n_assembled)]
         return self._pack([real, self.assemble(rows)], env)
-
-    def _reference_sample(self, batch_size: int, env=None) -> DictReplayBufferSamples:
-        """The unoptimised sampling (per-batch flatnonzero, per-part tensors); same batches."""
-        matches = self.index.matches
-        n_assembled = int(self.future_p * (1.0 - self.recent_success_rate) * batch_size) if len(matches) else 0
-        self.samples_drawn += batch_size
-        self.assembled_drawn += n_assembled
-        valid = np.flatnonzero(self.ep_length > 0)
-        if len(valid) == 0:
-            raise RuntimeError("Unable to sample before the end of the first episode")
-        chosen = np.random.choice(valid, size=batch_size - n_assembled, replace=True)
-        real = self._get_real_samples(*np.unravel_index(chosen, self.ep_length.shape), env)
-        if n_assembled == 0:
-            return real
-        assembled = self._get_assembled_samples(matches[np.random.randint(len(matches), size=n_assembled)], env)
-        return DictReplayBufferSamples(
-            observations={k: th.cat((v, assembled.observations[k])) for k, v in real.observations.items()},
-            actions=th.cat((real.actions, assembled.actions)),
-            next_observations={k: th.cat((v, assembled.next_observations[k]))
-                               for k, v in real.next_observations.items()},
-            dones=th.cat((real.dones, assembled.dones)),
-            rewards=th.cat((real.rewards, assembled.rewards)),
-        )
 
     def assemble(self, rows: np.ndarray):
         """Raw (unnormalised) assembled transitions for match rows (i, p, j, q).
@@ -190,6 +172,3 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         dones = self.dones[pos_i, env_i] * (1 - self.timeouts[pos_i, env_i])
         dones = relabelled_dones(dones, rewards, self.terminal_on_success)
         return obs, next_obs, self.actions[pos_i, env_i], rewards, dones
-
-    def _get_assembled_samples(self, rows: np.ndarray, env=None) -> DictReplayBufferSamples:
-        return to_samples(self, *self.assemble(rows), env=env)

@@ -1,8 +1,8 @@
-"""An SB3 ``HerReplayBuffer`` with the same samples, drawn faster (exact optimisations only).
+"""SB3's ``HerReplayBuffer`` with the same samples, drawn faster (exact optimisations only).
 
 Every change here leaves the sampled batch bit-for-bit what stock
 ``HerReplayBuffer.sample`` returns under the same ``np.random`` state
-(``tests/test_exactness.py`` checks it):
+(``tests/test_exactness.py`` checks it against stock SB3 as the oracle):
 
 - **valid indices cached.** Stock ``sample`` runs ``np.flatnonzero(ep_length > 0)``
   over the whole ``(buffer_size, n_envs)`` array for every batch: O(buffer) per
@@ -17,18 +17,16 @@ Every change here leaves the sampled batch bit-for-bit what stock
   element-wise function; element-wise results do not depend on the batch they
   sit in.
 - **no info-dict array unless asked for.** Stock ``__init__`` builds a
-  ``(buffer_size, n_envs)`` object array of empty dicts (2e6 dicts at 1e6: ~0.2 GB
-  and seconds to build, then pickled into every checkpoint) even with
-  ``copy_info_dict=False``, when nothing reads it.
+  ``(buffer_size, n_envs)`` object array of empty dicts even with
+  ``copy_info_dict=False``, when nothing reads it (2e6 dicts at 1e6: ~0.2 GB
+  that every checkpoint would pickle). The constructor is SB3's own; that
+  array is dropped right after it (building it costs ~1.6 s once per run).
 
 Not exact, hence off by default: ``float32_storage=True`` stores float64
 observations (the Fetch tasks') as float32, halving the buffer's largest
 arrays (about 130 MB less at 1e6 transitions on Dy-Reaching); the normalised
 observations then differ in the last float32 bits from the default's, so runs
 are no longer bit-identical to the float64-stored ones.
-
-``reference_sampling=True`` switches ``sample`` back to SB3's own code path
-(the subclasses keep theirs), for tests and benchmarks.
 """
 
 from __future__ import annotations
@@ -39,10 +37,12 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3 import HerReplayBuffer
-from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
-from stable_baselines3.her.goal_selection_strategy import KEY_TO_GOAL_STRATEGY, GoalSelectionStrategy
+from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
+
+from ..seam import sb3
+from .contract import TaskFacts
 
 Raw = tuple  # (obs dict, next_obs dict, actions, rewards (n,), dones (n,)), unnormalised numpy
 
@@ -64,8 +64,13 @@ class DiscardedInfos:
         return 0
 
 
-class FastHerReplayBuffer(HerReplayBuffer):
-    """``HerReplayBuffer`` with exact speed-ups (see module docstring); same arguments."""
+class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
+    """``HerReplayBuffer`` with exact speed-ups (see module docstring).
+
+    Takes SB3's arguments plus ``float32_storage`` and the task facts of
+    ``contract`` (HER's own sampling keeps SB3's done flags, so it uses none of
+    them; HER+ and DHER do).
+    """
 
     def __init__(
         self,
@@ -80,36 +85,24 @@ class FastHerReplayBuffer(HerReplayBuffer):
         n_sampled_goal: int = 4,
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
         copy_info_dict: bool = False,
-        reference_sampling: bool = False,
         float32_storage: bool = False,
+        distance_threshold: float = 0.01,
+        terminal_on_success: bool = False,
+        seed: int | None = None,
     ):
-        # HerReplayBuffer.__init__, minus the info-dict array when it is not used
-        DictReplayBuffer.__init__(
-            self, buffer_size, observation_space, action_space, device=device, n_envs=n_envs,
-            optimize_memory_usage=optimize_memory_usage, handle_timeout_termination=handle_timeout_termination,
-        )
+        super().__init__(buffer_size, observation_space, action_space, env, device=device, n_envs=n_envs,
+                         optimize_memory_usage=optimize_memory_usage,
+                         handle_timeout_termination=handle_timeout_termination, n_sampled_goal=n_sampled_goal,
+                         goal_selection_strategy=goal_selection_strategy, copy_info_dict=copy_info_dict)
+        if not copy_info_dict:
+            self.infos = DiscardedInfos()
+        self._keep_task_facts(distance_threshold, terminal_on_success, seed)
         self.float32_storage = bool(float32_storage)
         if self.float32_storage:  # inexact option (module docstring)
             for store in (self.observations, self.next_observations):
                 for key, array in store.items():
                     if array.dtype == np.float64:
                         store[key] = np.zeros(array.shape, dtype=np.float32)
-        self.env = env
-        self.copy_info_dict = copy_info_dict
-        if isinstance(goal_selection_strategy, str):
-            goal_selection_strategy = KEY_TO_GOAL_STRATEGY[goal_selection_strategy.lower()]
-        assert isinstance(goal_selection_strategy, GoalSelectionStrategy), "invalid goal selection strategy"
-        self.goal_selection_strategy = goal_selection_strategy
-        self.n_sampled_goal = n_sampled_goal
-        self.her_ratio = 1 - (1.0 / (self.n_sampled_goal + 1))
-        if copy_info_dict:
-            self.infos = np.array([[{} for _ in range(self.n_envs)] for _ in range(self.buffer_size)])
-        else:
-            self.infos = DiscardedInfos()
-        self.ep_start = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
-        self.ep_length = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
-        self._current_ep_start = np.zeros(self.n_envs, dtype=np.int64)
-        self.reference_sampling = bool(reference_sampling)
         self._valid = None
 
     # valid-index cache -------------------------------------------------------
@@ -155,7 +148,7 @@ class FastHerReplayBuffer(HerReplayBuffer):
             infos = copy.deepcopy(self.infos[batch_indices, env_indices])
         else:
             infos = [{} for _ in range(len(batch_indices))]
-        new_goals = self._sample_goals(batch_indices, env_indices)
+        new_goals = sb3.sample_her_goals(self, batch_indices, env_indices)
         obs["desired_goal"] = new_goals
         next_obs["desired_goal"] = new_goals
         rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], obs["desired_goal"], infos,
@@ -174,7 +167,7 @@ class FastHerReplayBuffer(HerReplayBuffer):
                 return obs
             out = dict(obs)
             for key in env.norm_obs_keys:
-                out[key] = env._normalize_obs(obs[key], env.obs_rms[key]).astype(np.float32)
+                out[key] = sb3.normalize_with(env, obs[key], env.obs_rms[key]).astype(np.float32)
             return out
         return env.normalize_obs(obs)
 
@@ -187,7 +180,7 @@ class FastHerReplayBuffer(HerReplayBuffer):
         obs = self._normalize_dict({k: cat([p[0][k] for p in parts]) for k in keys}, env)
         next_obs = self._normalize_dict({k: cat([p[1][k] for p in parts]) for k in keys}, env)
         actions = cat([p[2] for p in parts])
-        rewards = self._normalize_reward(cat([np.asarray(p[3]).reshape(-1, 1) for p in parts]), env)
+        rewards = sb3.normalize_reward(self, cat([np.asarray(p[3]).reshape(-1, 1) for p in parts]), env)
         dones = cat([np.asarray(p[4]).reshape(-1) for p in parts])
         return DictReplayBufferSamples(
             observations={k: th.as_tensor(v, device=self.device) for k, v in obs.items()},
@@ -199,8 +192,6 @@ class FastHerReplayBuffer(HerReplayBuffer):
 
     # sampling ------------------------------------------------------------------
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:
-        if self.reference_sampling:
-            return HerReplayBuffer.sample(self, batch_size, env)
         batch_indices, env_indices = self._draw(batch_size)
         nb_virtual = int(self.her_ratio * batch_size)
         virtual_b, real_b = np.split(batch_indices, [nb_virtual])

@@ -13,10 +13,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
 from .fast_buffer import FastHerReplayBuffer
-from .relabel import relabelled_dones, task_rewards, to_samples
+from .relabel import relabelled_dones, task_rewards
 
 
 class HerPlusReplayBuffer(FastHerReplayBuffer):
@@ -24,12 +23,14 @@ class HerPlusReplayBuffer(FastHerReplayBuffer):
 
     Usable as ``replay_buffer_class`` by any SB3 off-policy algorithm with a goal
     environment that reports ``info["goal_law"]`` (every dherbench task does).
+    Arguments: those of ``FastHerReplayBuffer`` (``n_sampled_goal``, the task
+    facts of ``contract``); ``terminal_on_success`` marks a relabelled success
+    as terminal.
     """
 
-    def __init__(self, *args, terminal_on_success: bool = False, **kwargs):
+    def __init__(self, *args, **kwargs):
         kwargs.setdefault("goal_selection_strategy", "future")
         super().__init__(*args, **kwargs)
-        self.terminal_on_success = bool(terminal_on_success)
         # one law reference per stored transition; laws are shared, immutable values
         self.laws = np.empty((self.buffer_size, self.n_envs), dtype=object)
 
@@ -74,7 +75,3 @@ class HerPlusReplayBuffer(FastHerReplayBuffer):
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
         dones = relabelled_dones(dones, rewards, self.terminal_on_success)
         return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones
-
-    def _get_virtual_samples(self, batch_indices, env_indices, env=None) -> DictReplayBufferSamples:
-        # the reference (stock SB3 sampling) path; the fast path packs ``_virtual_raw`` itself
-        return to_samples(self, *self._virtual_raw(batch_indices, env_indices), env=env)

@@ -2,21 +2,20 @@
 
 A method is a replay strategy plus a reward type; an algorithm is an SB3 class
 plus the companion code's hyperparameters and schedule. Grids and the CLI use
-the names below; adding a method or an algorithm is one entry here.
+the names below; adding a method or an algorithm is one entry here (a new
+replay buffer is one class keeping ``contract``'s constructor contract).
+``algorithm_arguments`` and ``replay_options`` give every argument a run's
+objects are built with, which is what a run's id covers (``experiment.config``).
 """
 
 from __future__ import annotations
 
+import copy
 import inspect
 from dataclasses import dataclass, field
 
-from stable_baselines3 import SAC, TD3
-from stable_baselines3.common.buffers import DictReplayBuffer
-
-from .algorithms import CompanionDDPG, CompanionDQN, RecordsTrainStats
-from .dher import DHERReplayBuffer
-from .fast_buffer import FastHerReplayBuffer
-from .herplus import HerPlusReplayBuffer
+from functools import cached_property
+from importlib import import_module
 
 
 @dataclass(frozen=True)
@@ -42,42 +41,68 @@ METHODS: dict[str, Method] = {
     )
 }
 
-# replay name -> (buffer class, keyword arguments); task-dependent ones are filled in by replay_kwargs
-REPLAYS = {
-    "plain": (DictReplayBuffer, {}),
+@dataclass(frozen=True)
+class Replay:
+    """A replay buffer class and the method's choices for its options (the rest keep the class defaults).
+
+    Every class keeps ``contract``'s constructor contract: the task facts
+    (tolerance, ends-on-success, seed) come in as keyword arguments, and
+    ``epoch_metrics()`` reports what it wants in each epoch's metrics row.
+    """
+
+    path: str  # "module:Class", imported when first needed (the registry itself stays free of torch)
+    options: dict = field(default_factory=dict)
+
+    @cached_property
+    def cls(self) -> type:
+        return load_class(self.path)
+
+
+REPLAYS: dict[str, Replay] = {
+    "plain": Replay("dherbench.baselines.contract:PlainReplayBuffer"),
     # stock SB3 HER sampling, exact speed-ups only (fast_buffer.py; same batches for the same seed)
-    "her": (FastHerReplayBuffer, {"n_sampled_goal": 4, "goal_selection_strategy": "future"}),
-    "herplus": (HerPlusReplayBuffer, {"n_sampled_goal": 4}),
-    "dher": (DHERReplayBuffer, {"future_p": 0.8}),
+    "her": Replay("dherbench.baselines.fast_buffer:FastHerReplayBuffer",
+                  {"n_sampled_goal": 4, "goal_selection_strategy": "future"}),
+    "herplus": Replay("dherbench.baselines.herplus:HerPlusReplayBuffer", {"n_sampled_goal": 4}),
+    "dher": Replay("dherbench.baselines.dher:DHERReplayBuffer", {"future_p": 0.8}),
 }
 
 
-def replay_kwargs(method: Method, distance_threshold: float, terminates_on_success: bool, seed: int) -> dict:
-    cls, kwargs = REPLAYS[method.replay]
-    kwargs = dict(kwargs)
-    if cls is DHERReplayBuffer:
-        kwargs.update(distance_threshold=distance_threshold, terminal_on_success=terminates_on_success,
-                      index_seed=seed)
-    elif cls is HerPlusReplayBuffer:
-        kwargs.update(terminal_on_success=terminates_on_success)
-    return kwargs
-
+def load_class(path: str) -> type:
+    module, _, name = path.partition(":")
+    return getattr(import_module(module), name)
 
 REPLAY_PREFIX = "replay."  # a hyperparameter named replay.NAME is the replay buffer's option NAME
-_BUILT_BY_SB3 = {"self", "buffer_size", "observation_space", "action_space", "env", "device", "n_envs"}
+# what SB3 passes to the buffer itself (OffPolicyAlgorithm._setup_model, HerReplayBuffer's env)
+_BUILT_BY_SB3 = {"self", "buffer_size", "observation_space", "action_space", "env", "device", "n_envs",
+                 "optimize_memory_usage"}
+REQUIRED = inspect.Parameter.empty
 
 
-def _init_parameters(cls: type) -> set[str]:
-    """Keyword names ``cls(...)`` accepts, following ``**kwargs`` up the class hierarchy."""
-    names: set[str] = set()
+def init_defaults(cls: type, exclude: set[str] = frozenset()) -> dict[str, object]:
+    """Keyword names ``cls(...)`` accepts and their defaults (``REQUIRED`` where none),
+    following ``**kwargs`` up the class hierarchy; the nearest class's default wins."""
+    names: dict[str, object] = {}
     for klass in cls.__mro__:
         if "__init__" not in vars(klass):
             continue
         parameters = inspect.signature(klass.__init__).parameters.values()
-        names |= {p.name for p in parameters if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+        for p in parameters:
+            if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL) and p.name not in exclude:
+                names.setdefault(p.name, p.default)
         if not any(p.kind is p.VAR_KEYWORD for p in parameters):
             break
     return names
+
+
+def replay_options(method: Method, task_facts: dict, overrides: dict) -> dict:
+    """Every option the method's buffer is built with: class defaults < method's < task facts < overrides."""
+    replay = REPLAYS[method.replay]
+    options = {k: v for k, v in init_defaults(replay.cls, _BUILT_BY_SB3).items() if v is not REQUIRED}
+    options.update(replay.options)
+    options.update({k: v for k, v in task_facts.items() if k in options})
+    options.update(overrides)
+    return copy.deepcopy(options)
 
 
 def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, dict]:
@@ -85,29 +110,13 @@ def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, d
     options = {k[len(REPLAY_PREFIX):]: v for k, v in hyperparameters.items() if k.startswith(REPLAY_PREFIX)}
     rest = {k: v for k, v in hyperparameters.items() if not k.startswith(REPLAY_PREFIX)}
     if options:
-        cls = REPLAYS[method.replay][0]
-        valid = sorted(_init_parameters(cls) - _BUILT_BY_SB3)
+        cls = REPLAYS[method.replay].cls
+        valid = sorted(init_defaults(cls, _BUILT_BY_SB3))
         unknown = sorted(set(options) - set(valid))
         if unknown:
             raise ValueError(f"unknown replay option {', '.join(REPLAY_PREFIX + u for u in unknown)} for method "
                              f"{method.name} ({cls.__name__}); choose from {', '.join(REPLAY_PREFIX + v for v in valid)}")
     return rest, options
-
-
-class StatsTD3(RecordsTrainStats, TD3):
-    pass
-
-
-class StatsSAC(RecordsTrainStats, SAC):
-    pass
-
-
-class StatsCompanionDDPG(RecordsTrainStats, CompanionDDPG):
-    pass
-
-
-class StatsCompanionDQN(RecordsTrainStats, CompanionDQN):
-    pass
 
 
 @dataclass(frozen=True)
@@ -120,18 +129,28 @@ class AlgoSpec:
 
     name: str
     label: str
-    cls: type
+    path: str  # "module:Class" of the SB3 algorithm, imported when first needed
     discrete: bool
     hyperparameters: dict = field(default_factory=dict)
     n_envs: int = 2
     episodes_per_epoch: int = 100
     test_episodes: int = 20
     epochs: int = 50
-    normalize: bool = True  # running mean/std of observations and goals (clip 5)
+    normalizer: dict | None = field(default_factory=lambda: dict(NORMALIZER))  # VecNormalize's arguments; None: off
     noise_std: float | None = None  # Gaussian action noise
+    # a training cycle is one episode per env: train_freq = (horizon, "step") unless overridden
+    cycle_per_episode: bool = True
     # `--smoke`: a schedule of seconds that still runs every code path (updates included)
     smoke: dict = field(default_factory=lambda: {"epochs": 2, "episodes_per_epoch": 4, "test_episodes": 2})
 
+    @cached_property
+    def cls(self) -> type:
+        return load_class(self.path)
+
+
+# Baselines HER's normaliser: running mean/std of observations and goals, std floored at
+# eps = 0.01 (here as variance 1e-4), clipped at 5; rewards are not normalised.
+NORMALIZER = dict(norm_obs=True, norm_reward=False, clip_obs=5.0, epsilon=1e-4, gamma=0.98)
 
 _CONTINUOUS = dict(
     learning_rate=1e-3,
@@ -140,7 +159,7 @@ _CONTINUOUS = dict(
     tau=0.05,  # polyak 0.95
     gamma=0.98,  # 1 - 1/T
     learning_starts=0,
-    train_freq=(50, "step"),  # a cycle: 2 parallel episodes of 50 steps ...
+    train_freq=(50, "step"),  # a cycle: 2 parallel episodes of T = 50 steps (follows the task's horizon) ...
     gradient_steps=40,  # ... then 40 batches
     policy_kwargs={"net_arch": [256, 256, 256]},
 )
@@ -148,19 +167,19 @@ _CONTINUOUS = dict(
 ALGOS: dict[str, AlgoSpec] = {
     a.name: a
     for a in (
-        AlgoSpec("ddpg", "DDPG", StatsCompanionDDPG, False,
+        AlgoSpec("ddpg", "DDPG", "dherbench.baselines.algorithms:StatsCompanionDDPG", False,
                  dict(_CONTINUOUS, random_eps=0.3, action_l2=1.0, clip_return=True), noise_std=0.2),
-        AlgoSpec("td3", "TD3", StatsTD3, False, dict(_CONTINUOUS), noise_std=0.2),
-        AlgoSpec("sac", "SAC", StatsSAC, False, dict(_CONTINUOUS)),
+        AlgoSpec("td3", "TD3", "dherbench.baselines.algorithms:StatsTD3", False, dict(_CONTINUOUS), noise_std=0.2),
+        AlgoSpec("sac", "SAC", "dherbench.baselines.algorithms:StatsSAC", False, dict(_CONTINUOUS)),
         AlgoSpec(
-            "dqn", "DQN", StatsCompanionDQN, True,
+            "dqn", "DQN", "dherbench.baselines.algorithms:StatsCompanionDQN", True,
             dict(
                 learning_rate=1e-3, buffer_size=50_000, batch_size=32, gamma=0.98,
                 exploration_fraction=0.1, exploration_final_eps=0.02, planned_total_steps=200_000,
                 learning_starts=1000, target_update_interval=500, train_freq=1, gradient_steps=1,
                 policy_kwargs={"net_arch": [32, 32]},
             ),
-            n_envs=1, episodes_per_epoch=20, test_episodes=10, epochs=200, normalize=False,  # 200 x 20 x 50 = 200k steps
+            n_envs=1, episodes_per_epoch=20, test_episodes=10, epochs=200, normalizer=None, cycle_per_episode=False,  # 200 x 20 x 50 = 200k steps
             smoke={"epochs": 2, "episodes_per_epoch": 10, "test_episodes": 2,
                    "hyperparameters": {"learning_starts": 100}},
         ),
@@ -169,13 +188,25 @@ ALGOS: dict[str, AlgoSpec] = {
 
 
 _SET_BY_THE_RUN = {"self", "policy", "env", "replay_buffer_class", "replay_buffer_kwargs", "seed", "device",
-                   "verbose", "_init_setup_model", "tensorboard_log", "supported_action_spaces"}
+                   "verbose", "_init_setup_model", "tensorboard_log", "supported_action_spaces", "action_noise"}
+
+
+def algorithm_arguments(algo: AlgoSpec, overrides: dict) -> dict:
+    """Every argument the algorithm class is built with: class defaults < the spec's < overrides.
+
+    What the run itself supplies (policy, env, replay buffer, seed, device,
+    the action noise built from ``noise_std``) is not among them.
+    """
+    arguments = {k: v for k, v in init_defaults(algo.cls, _SET_BY_THE_RUN).items() if v is not REQUIRED}
+    arguments.update(algo.hyperparameters)
+    arguments.update(overrides)
+    return copy.deepcopy(arguments)  # SB3 writes into some (DDPG adds n_critics to policy_kwargs)
 
 
 def check_overrides(method: Method, algo: AlgoSpec, hyperparameters: dict) -> None:
     """One-line errors for an override the algorithm (NAME) or the method's buffer (replay.NAME) does not take."""
     algo_overrides, _ = split_replay_options(method, hyperparameters)
-    valid = sorted(_init_parameters(algo.cls) - _SET_BY_THE_RUN)
+    valid = sorted(init_defaults(algo.cls, _SET_BY_THE_RUN))
     unknown = sorted(set(algo_overrides) - set(valid))
     if unknown:
         raise ValueError(f"unknown hyperparameter {', '.join(unknown)} for algo {algo.name}; choose from "
@@ -192,7 +223,3 @@ def get_algo(name: str) -> AlgoSpec:
     if name not in ALGOS:
         raise ValueError(f"unknown algo {name!r}; choose one of {', '.join(ALGOS)}")
     return ALGOS[name]
-
-
-def default_algo(discrete: bool) -> str:
-    return "dqn" if discrete else "ddpg"

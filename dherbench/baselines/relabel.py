@@ -1,13 +1,12 @@
-"""What HER+ and DHER share: recomputing rewards and packing relabelled samples.
+"""What HER+ and DHER share: rewards and done flags of transitions given new goals.
 
-Both build raw transitions with new goals; this turns them into the batch SB3
-expects (normalised like every other sample, rewards from the task itself).
+Both build raw transitions with new goals; rewards come from the task itself,
+and ``FastHerReplayBuffer._pack`` turns them into the batch SB3 expects.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
 
 def task_rewards(buffer, next_obs: dict[str, np.ndarray]) -> np.ndarray:
@@ -27,13 +26,3 @@ def relabelled_dones(dones: np.ndarray, rewards: np.ndarray, terminal_on_success
     if terminal_on_success:
         return np.maximum(dones, (rewards == 0).astype(dones.dtype))
     return dones
-
-
-def to_samples(buffer, obs, next_obs, actions, rewards, dones, env=None) -> DictReplayBufferSamples:
-    return DictReplayBufferSamples(
-        observations={k: buffer.to_torch(v) for k, v in buffer._normalize_obs(obs, env).items()},
-        actions=buffer.to_torch(actions),
-        next_observations={k: buffer.to_torch(v) for k, v in buffer._normalize_obs(next_obs, env).items()},
-        dones=buffer.to_torch(dones).reshape(-1, 1),
-        rewards=buffer.to_torch(buffer._normalize_reward(rewards.reshape(-1, 1), env)),
-    )

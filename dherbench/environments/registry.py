@@ -1,17 +1,27 @@
-"""The four tasks by name: one entry each, read by registration, the CLI and grids.
+"""The four tasks by name: one entry each, read by registration, the CLI, grids and rendering.
 
-Adding a task is one ``TaskSpec`` here; nothing else needs a new code path.
+Adding a task is one file (its env class, keeping ``base``'s contract) and one
+``TaskSpec`` here; nothing else needs a new code path.
 """
 
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
+import numpy as np
 
-from .fetch import HORIZON, REACH_REGION, TABLE_REGION, DyCirclingEnv, DyPushingEnv, DyReachingEnv, max_line_velocity
-from .snake import DySnakeEnv
+from .dy_circling import DyCirclingEnv
+from .dy_pushing import DyPushingEnv
+from .dy_reaching import DyReachingEnv
+from .dy_snake import DySnakeEnv
+from .fetch_base import REACH_REGION, TABLE_REGION, max_line_velocity
+
+# The Fetch tasks render through MuJoCo at the requested size, with this camera: closer than
+# gymnasium-robotics' default (distance 2.5), looking across the table so the goal's path
+# along +y runs left to right and the goal stays visible at 240 x 240.
+FETCH_CAMERA = {"distance": 1.5, "azimuth": 160.0, "elevation": -30.0, "lookat": np.array([1.3, 0.75, 0.5])}
 
 
 @dataclass(frozen=True)
@@ -20,9 +30,11 @@ class TaskSpec:
     env_id: str  # Gymnasium id
     env_class: type
     paper_name: str
-    discrete: bool  # Dy-Snake: DQN instead of DDPG
+    default_algo: str  # key of baselines.methods.ALGOS: DDPG on the robotic tasks, DQN on Dy-Snake
     velocity_applies: bool  # does the velocity sweep (metres/step) apply?
     max_velocity: float | None  # largest default-direction velocity whose path fits; None: any
+    render_kwargs: dict = field(default_factory=dict)  # constructor arguments for a rendered env ("{size}": pixels)
+    grid_env_kwargs: bool = True  # do a grid's shared task parameters apply to this task?
 
     @property
     def entry_point(self) -> str:
@@ -37,16 +49,24 @@ class TaskSpec:
             if name != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
         }
 
+    def rendering(self, size: int) -> dict:
+        """Keyword arguments that make this task render ``size``-pixel frames."""
+        return {k: (size if v == "{size}" else v) for k, v in self.render_kwargs.items()}
+
+
+_FETCH_RENDER = {"width": "{size}", "height": "{size}", "default_camera_config": FETCH_CAMERA}
 
 TASKS: dict[str, TaskSpec] = {
     spec.name: spec
     for spec in (
-        TaskSpec("dy-reaching", "dherbench/DyReaching-v0", DyReachingEnv, "Dy-Reaching", False, True,
-                 max_line_velocity((0, 1, 0), REACH_REGION)),
-        TaskSpec("dy-circling", "dherbench/DyCircling-v0", DyCirclingEnv, "Dy-Circling", False, True, None),
-        TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", False, True,
-                 max_line_velocity((0, 1, 0), TABLE_REGION)),
-        TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", True, False, None),
+        TaskSpec("dy-reaching", "dherbench/DyReaching-v0", DyReachingEnv, "Dy-Reaching", "ddpg", True,
+                 max_line_velocity((0, 1, 0), REACH_REGION), _FETCH_RENDER),
+        TaskSpec("dy-circling", "dherbench/DyCircling-v0", DyCirclingEnv, "Dy-Circling", "ddpg", True, None,
+                 _FETCH_RENDER),
+        TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", "ddpg", True,
+                 max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER),
+        TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", "dqn", False, None,
+                 grid_env_kwargs=False),
     )
 }
 
@@ -62,10 +82,11 @@ def get_task(name: str) -> TaskSpec:
 def register_all() -> None:
     for spec in TASKS.values():
         if spec.env_id not in gym.registry:
-            gym.register(id=spec.env_id, entry_point=spec.entry_point, max_episode_steps=HORIZON)
+            # no TimeLimit: every task truncates its own episodes at its ``horizon`` parameter
+            gym.register(id=spec.env_id, entry_point=spec.entry_point)
 
 
 def make_env(task: str, **kwargs) -> gym.Env:
-    """``gymnasium.make`` by short name, with the TimeLimit of the paper's horizon."""
+    """``gymnasium.make`` by short name; episodes last the task's ``horizon`` (default: the paper's 50)."""
     register_all()
     return gym.make(get_task(task).env_id, **kwargs)

@@ -1,6 +1,6 @@
 """Checkpoints that let a killed run resume as if it had never stopped.
 
-One file per run, ``checkpoint.pkl``, replaced atomically after every epoch.
+One file per run, ``store.CHECKPOINT``, replaced atomically after every epoch.
 It holds the metrics rows so far, the networks and optimisers, the
 observation normaliser, the replay buffer (only its filled rows: an unfilled
 1e6-row buffer would otherwise cost hundreds of MB per epoch) and every
@@ -19,10 +19,9 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.vec_env import VecNormalize
 
+from ..seam import sb3
 from . import store
 
-CHECKPOINT = "checkpoint.pkl"
-_MODEL_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
 
 
 def _filled_rows(buffer) -> int:
@@ -80,17 +79,17 @@ def save(run, epoch: int, rows: list[dict], folder: Path) -> None:
         "epoch": epoch,
         "rows": rows,
         "parameters": _own_storage(model.get_parameters()),
-        "counters": {k: getattr(model, k) for k in _MODEL_COUNTERS if hasattr(model, k)},
+        "counters": sb3.counters(model),
         "action_space_rng": copy.deepcopy(model.action_space.np_random.bit_generator.state),
         "normalizer": run.train_env.obs_rms if isinstance(run.train_env, VecNormalize) else None,
         "buffer": buffer_state(model.replay_buffer),
         "rng": {"python": random.getstate(), "numpy": np.random.get_state(), "torch": th.get_rng_state()},
     }
-    store.atomic_write(folder / CHECKPOINT, lambda tmp: tmp.write_bytes(pickle.dumps(state, protocol=5)))
+    store.atomic_write(folder / store.CHECKPOINT, lambda tmp: tmp.write_bytes(pickle.dumps(state, protocol=5)))
 
 
 def load(folder: Path) -> dict | None:
-    path = folder / CHECKPOINT
+    path = folder / store.CHECKPOINT
     if not path.exists():
         return None
     return pickle.loads(path.read_bytes())
@@ -100,8 +99,7 @@ def restore(run, state: dict) -> None:
     """Put a built run (same config) back into the checkpointed state."""
     model = run.model
     model.set_parameters(state["parameters"], exact_match=True)
-    for name, value in state["counters"].items():
-        setattr(model, name, value)
+    sb3.set_counters(model, state["counters"])
     model.action_space.np_random.bit_generator.state = state["action_space_rng"]
     if state["normalizer"] is not None:
         run.train_env.obs_rms = state["normalizer"]

@@ -1,18 +1,38 @@
-"""RunConfig: one training run as a frozen value with a content hash for an id.
+"""RunConfig: one training run as a frozen value, and its effective configuration, whose hash is its id.
 
-Defaults are resolved before hashing, so a run named with and without its
-default values is the same run, stored and computed once, in any grid.
+A RunConfig is what was asked for (task, method, velocity, seed, schedule and
+overrides). ``resolved()`` validates it, fills in the defaults and drops the
+overrides that only restate a default. ``effective()`` is everything the run's
+objects are built with: every argument the algorithm class receives (its
+defaults merged with the spec's and the overrides), every replay-buffer option,
+every task parameter (constructor defaults included), the schedule and the
+seed. ``train.build_run`` builds the run from exactly that dictionary, and the
+run id is a hash of it, so naming a default explicitly gives the same id and
+changing a default in code gives a new one. Classes are named by their
+registry entries (a class moved to another module computes the same);
+``classes()`` gives their Python names for the provenance.
+
+``PROTOCOL`` numbers what the train loop does with a configuration (epoch
+layout, evaluation seeds, the success rule); it is hashed too, and bumped by
+any change that makes the same configuration compute something else.
 """
 
 from __future__ import annotations
 
+import enum
 import hashlib
+import inspect
 import json
 import math
+import numbers
 from dataclasses import asdict, dataclass, field, replace
 
-from ..baselines.methods import check_overrides, default_algo, get_algo, get_method
 from ..environments import get_task
+from ..environments.base import HORIZON
+
+PROTOCOL = 1
+SCHEDULE_KEYS = ("epochs", "episodes_per_epoch", "test_episodes")
+RUN_LEVEL_TASK_PARAMETERS = {"velocity": "--velocity", "reward_type": "the method"}  # not settable by --env
 
 
 @dataclass(frozen=True)
@@ -21,7 +41,7 @@ class RunConfig:
     method: str
     seed: int = 0
     velocity: float | None = None  # None: the task's default
-    algo: str | None = None  # None: DDPG on the robotic tasks, DQN on Dy-Snake
+    algo: str | None = None  # None: the task's default algorithm (DDPG; DQN on Dy-Snake)
     epochs: int | None = None
     episodes_per_epoch: int | None = None
     test_episodes: int | None = None
@@ -29,32 +49,90 @@ class RunConfig:
     env_kwargs: tuple = field(default_factory=tuple)  # sorted (name, value) task parameters
 
     def resolved(self) -> RunConfig:
-        """Validated, with every default filled in (what the hash covers)."""
+        """Validated, every default filled in, overrides that restate a default dropped."""
+        from ..baselines.methods import check_overrides, get_algo, get_method
+
         spec = get_task(self.task)
         method = get_method(self.method)
-        algo = get_algo(self.algo or default_algo(spec.discrete))
-        if algo.discrete != spec.discrete:
-            kind = "discrete" if spec.discrete else "continuous"
-            raise ValueError(f"algo {algo.name!r} does not fit {spec.name}'s {kind} actions")
-        check_overrides(method, algo, dict(self.hyperparameters))
-        velocity = self.velocity
-        if velocity is None:
-            velocity = spec.parameters()["velocity"]
-        _check_velocity(spec, velocity)
-        seed = _check_int("seed", self.seed, 0)
-        return replace(
+        algo = get_algo(self.algo or spec.default_algo)
+        if algo.discrete != get_algo(spec.default_algo).discrete:
+            kind = "discrete" if algo.discrete else "continuous"
+            raise ValueError(f"algo {algo.name!r} needs {kind} actions, which {spec.name} does not have; "
+                             f"use {spec.default_algo}")
+        hyperparameters = dict(self.hyperparameters)
+        check_overrides(method, algo, hyperparameters)
+        env_kwargs = dict(self.env_kwargs)
+        for name, where in RUN_LEVEL_TASK_PARAMETERS.items():
+            if name in env_kwargs:
+                raise ValueError(f"task parameter {name} is set by {where}, not by --env")
+        parameters = spec.parameters()
+        unknown = sorted(set(env_kwargs) - set(parameters))
+        if unknown:
+            raise ValueError(f"unknown task parameter {', '.join(unknown)} for {spec.name}; choose from "
+                             f"{', '.join(p for p in parameters if p not in RUN_LEVEL_TASK_PARAMETERS)}")
+        velocity = parameters["velocity"] if self.velocity is None else self.velocity
+        velocity = _check_velocity(spec, velocity)
+        n_envs = algo.n_envs
+        episodes = _check_int("episodes_per_epoch", _default(self.episodes_per_epoch, algo.episodes_per_epoch), 1)
+        if episodes % n_envs:
+            raise ValueError(f"episodes_per_epoch must be a multiple of {n_envs} for {algo.name} ({n_envs} episodes "
+                             f"run in parallel), got {episodes}")
+        resolved = replace(
             self,
             task=spec.name,
             algo=algo.name,
-            velocity=float(velocity) if not spec.discrete else int(velocity),
-            seed=seed,
-            epochs=_check_int("epochs", self.epochs if self.epochs is not None else algo.epochs, 1),
-            episodes_per_epoch=_check_int(
-                "episodes_per_epoch", self.episodes_per_epoch or algo.episodes_per_epoch, algo.n_envs),
-            test_episodes=_check_int("test_episodes", self.test_episodes or algo.test_episodes, 1),
-            hyperparameters=tuple(sorted(dict(self.hyperparameters).items())),
-            env_kwargs=tuple(sorted(dict(self.env_kwargs).items())),
+            velocity=velocity,
+            seed=_check_int("seed", self.seed, 0),
+            epochs=_check_int("epochs", _default(self.epochs, algo.epochs), 1),
+            episodes_per_epoch=episodes,
+            test_episodes=_check_int("test_episodes", _default(self.test_episodes, algo.test_episodes), 1),
+            hyperparameters=(),
+            env_kwargs=(),
         )
+        base = resolved.effective()  # with no overrides: what each override is compared with
+        kept_hyper = {k: v for k, v in hyperparameters.items() if not _restates(base, k, v)}
+        kept_env = {k: v for k, v in env_kwargs.items() if canonical(v) != canonical(parameters[k])}
+        return replace(resolved, hyperparameters=tuple(sorted(kept_hyper.items())),
+                       env_kwargs=tuple(sorted(kept_env.items())))
+
+    def effective(self) -> dict:
+        """Everything this (resolved) run is built with, as Python values; ``canonical`` of it is hashed."""
+        from ..baselines.methods import ALGOS, METHODS, REPLAY_PREFIX, algorithm_arguments, replay_options
+
+        spec = get_task(self.task)
+        method, algo = METHODS[self.method], ALGOS[self.algo]
+        hyper = dict(self.hyperparameters)
+        algo_overrides = {k: v for k, v in hyper.items() if not k.startswith(REPLAY_PREFIX)}
+        replay_overrides = {k[len(REPLAY_PREFIX):]: v for k, v in hyper.items() if k.startswith(REPLAY_PREFIX)}
+        parameters = dict(spec.parameters())
+        parameters.update(dict(self.env_kwargs), velocity=self.velocity, reward_type=method.reward_type)
+        horizon = parameters.get("horizon", HORIZON)
+        arguments = algorithm_arguments(algo, algo_overrides)
+        if "planned_total_steps" in arguments and "planned_total_steps" not in algo_overrides:
+            arguments["planned_total_steps"] = self.epochs * self.episodes_per_epoch * horizon
+        if algo.cycle_per_episode and "train_freq" not in algo_overrides:
+            arguments["train_freq"] = (horizon, "step")
+        facts = {"distance_threshold": parameters["distance_threshold"],
+                 "terminal_on_success": bool(spec.env_class.terminates_on_success), "seed": self.seed}
+        return {
+            "protocol": PROTOCOL,
+            "seed": self.seed,
+            "task": {"name": spec.name, "parameters": parameters,
+                     "terminates_on_success": facts["terminal_on_success"]},
+            "algorithm": {"name": algo.name, "policy": "MultiInputPolicy",
+                          "arguments": arguments, "n_envs": algo.n_envs, "normalizer": algo.normalizer,
+                          "noise_std": algo.noise_std},
+            "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides)},
+            "schedule": {"epochs": self.epochs, "episodes_per_epoch": self.episodes_per_epoch,
+                         "test_episodes": self.test_episodes, "horizon": horizon},
+        }
+
+    def classes(self) -> dict:
+        """Python names of the classes this run is built from (recorded with the provenance, not hashed)."""
+        from ..baselines.methods import ALGOS, METHODS, REPLAYS
+
+        return {"task": qualified_name(get_task(self.task).env_class), "algorithm": qualified_name(ALGOS[self.algo].cls),
+                "replay": qualified_name(REPLAYS[METHODS[self.method].replay].cls)}
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -64,26 +142,124 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
-        d = dict(d)
-        d["hyperparameters"] = tuple(sorted(d.get("hyperparameters", {}).items()))
-        d["env_kwargs"] = tuple(sorted(d.get("env_kwargs", {}).items()))
+        """A RunConfig from ``to_dict`` (or a stored config.json: extra keys are ignored)."""
+        names = {f for f in cls.__dataclass_fields__}
+        d = {k: v for k, v in d.items() if k in names}
+        d["hyperparameters"] = tuple(sorted(_mapping(d.get("hyperparameters", {}), "hyperparameters").items()))
+        d["env_kwargs"] = tuple(sorted(_mapping(d.get("env_kwargs", {}), "env_kwargs").items()))
         return cls(**d)
 
     @property
     def run_id(self) -> str:
-        canonical = json.dumps(self.resolved().to_dict(), sort_keys=True, default=str)
-        return hashlib.sha256(canonical.encode()).hexdigest()[:12]
+        return config_hash(self.resolved().effective())
+
+
+@dataclass(frozen=True)
+class StoredRun:
+    """A run as its folder's config.json describes it, read without resolving anything.
+
+    Listing stored runs (``dherbench status``) takes the id from the file
+    rather than recomputing it, so it needs neither torch nor the run's classes.
+    """
+
+    run_id: str
+    task: str
+    method: str
+    seed: int
+    velocity: float
+    algo: str
+    epochs: int
+    episodes_per_epoch: int
+    test_episodes: int
+
+    @classmethod
+    def from_stored(cls, saved: dict, folder_name: str) -> StoredRun:
+        """From a config.json's contents; ``ValueError`` naming what is missing or mistyped."""
+        types = {"task": str, "method": str, "seed": int, "velocity": numbers.Real, "algo": str, "epochs": int,
+                 "episodes_per_epoch": int, "test_episodes": int}
+        bad = [k for k, t in types.items() if isinstance(saved.get(k), bool) or not isinstance(saved.get(k), t)]
+        if bad:
+            raise ValueError(f"config.json lacks or mistypes {', '.join(bad)}")
+        return cls(run_id=str(saved.get("run_id", folder_name)), **{k: saved[k] for k in types})
+
+
+def config_hash(effective: dict) -> str:
+    text = json.dumps(canonical(effective), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def canonical(value):
+    """``value`` as plain JSON data, the same for equal configurations in any process.
+
+    Tuples become lists, classes and functions their qualified names, numpy
+    scalars and arrays plain numbers and lists. Anything else is refused, so
+    no object's memory address can slip into an id.
+    """
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, enum.Enum):
+        return canonical(value.value)
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        value = float(value)
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, dict):
+        return {str(k): canonical(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(value, (list, tuple)):
+        return [canonical(v) for v in value]
+    if hasattr(value, "tolist") and hasattr(value, "dtype"):  # numpy arrays and scalars
+        return canonical(value.tolist())
+    if inspect.isclass(value) or inspect.isfunction(value) or inspect.isbuiltin(value):
+        return qualified_name(value)
+    raise TypeError(f"cannot put a {type(value).__name__} into a run's configuration: {value!r}")
+
+
+def qualified_name(obj) -> str:
+    return f"{obj.__module__}.{obj.__qualname__}"
+
+
+def _restates(base: dict, name: str, value) -> bool:
+    """Whether the override ``name=value`` leaves the effective configuration ``base`` as it is."""
+    from ..baselines.methods import REPLAY_PREFIX
+
+    if name.startswith(REPLAY_PREFIX):
+        current = base["replay"]["options"].get(name[len(REPLAY_PREFIX):], _MISSING)
+    else:
+        current = base["algorithm"]["arguments"].get(name, _MISSING)
+    return current is not _MISSING and canonical(current) == canonical(value)
+
+
+_MISSING = object()
+
+
+def _default(value, default):
+    """``value`` unless it was not given (None); 0 stays 0 (and is then refused by the range check)."""
+    return default if value is None else value
+
+
+def _mapping(value, name: str) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a table of NAME = VALUE, got {value!r}")
+    return value
 
 
 def _check_int(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or value < minimum:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
+            or value != int(value) or value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
-def _check_velocity(spec, velocity) -> None:
-    if isinstance(velocity, bool) or not isinstance(velocity, (int, float)) or not math.isfinite(velocity) \
+def _check_velocity(spec, velocity):
+    """A finite positive number within the task's range; a whole number of cells per step on a grid task."""
+    if isinstance(velocity, bool) or not isinstance(velocity, numbers.Real) or not math.isfinite(velocity) \
             or velocity <= 0:
         raise ValueError(f"velocity must be a finite number > 0, got {velocity!r}")
+    if isinstance(spec.parameters()["velocity"], numbers.Integral):
+        if velocity != int(velocity):
+            raise ValueError(f"velocity on {spec.name} is whole cells per step, an integer >= 1, got {velocity!r}")
+        return int(velocity)
     if spec.max_velocity is not None and velocity > spec.max_velocity:
         raise ValueError(f"velocity {velocity} is too fast for {spec.name}: valid range (0, {spec.max_velocity:.4f}]")
+    return float(velocity)

@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..baselines.methods import default_algo, get_algo, get_method
+from ..baselines.methods import get_algo, get_method
 from ..environments import get_task
 from ..environments.rewards import check_positive
 from .config import RunConfig
@@ -105,9 +105,13 @@ def sweep_grid(factor: str, task: str | None = None, values: str | None = None, 
     )
 
 
-def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False
-           ) -> tuple[list[RunConfig], list[str]]:
-    """(runs, skipped cells with reasons). Runs are resolved, unique by run_id, in grid order."""
+def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False,
+           resolve: bool = True) -> tuple[list[RunConfig], list[str]]:
+    """(runs, skipped cells with reasons). Runs are resolved, unique by run_id, in grid order.
+
+    ``resolve=False`` gives the runs as requested (velocity filled in, nothing else): the
+    grid's cells without importing the training stack, for analysis.
+    """
     n_seeds = (1 if smoke else grid.seeds) if seeds is None else seeds
     if isinstance(n_seeds, bool) or int(n_seeds) != n_seeds or n_seeds < 1:
         raise ValueError(f"seeds must be an integer >= 1, got {n_seeds!r}")
@@ -115,9 +119,9 @@ def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smok
     skipped: list[str] = []
     for task_name in grid.tasks:
         task = get_task(task_name)
-        algo = get_algo(grid.algo or default_algo(task.discrete))
-        if algo.discrete != task.discrete:  # e.g. a DDPG grid with Dy-Snake in it
-            algo = get_algo(default_algo(task.discrete))
+        algo = get_algo(grid.algo or task.default_algo)
+        if algo.discrete != get_algo(task.default_algo).discrete:  # e.g. a DDPG grid with Dy-Snake in it
+            algo = get_algo(task.default_algo)
         velocities: tuple = (None,)
         if task.velocity_applies and grid.velocities:
             velocities = tuple(v for v in grid.velocities if task.max_velocity is None or v <= task.max_velocity)
@@ -134,10 +138,13 @@ def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smok
             for velocity in velocities:
                 for seed in range(int(n_seeds)):
                     config = RunConfig(
-                        task=task.name, method=method, seed=seed, velocity=velocity, algo=algo.name,
+                        task=task.name, method=method, seed=seed, algo=algo.name,
+                        velocity=task.parameters()["velocity"] if velocity is None else velocity,
                         hyperparameters=tuple(sorted(hyper.items())),
-                        env_kwargs=tuple(sorted(grid.env_kwargs.items())) if not task.discrete else (),
+                        env_kwargs=tuple(sorted(grid.env_kwargs.items())) if task.grid_env_kwargs else (),
                         **schedule,
-                    ).resolved()
-                    runs.setdefault(config.run_id, config)
+                    )
+                    if resolve:
+                        config = config.resolved()
+                    runs.setdefault(config.run_id if resolve else config, config)
     return list(runs.values()), skipped

@@ -17,12 +17,9 @@ from pathlib import Path
 
 from filelock import FileLock, Timeout
 
-from . import checkpoint, store
-from .config import RunConfig
-
-LOCK = "run.lock"
-FAILED = "failed.json"
-METRICS = "metrics.parquet"
+from . import store
+from .config import RunConfig, StoredRun
+from .store import CHECKPOINT, FAILED, LOCK, METRICS, POLICY_FILES
 
 
 @dataclass(frozen=True)
@@ -52,9 +49,8 @@ def _is_locked(folder: Path) -> bool:
     return False
 
 
-def run_state(config: RunConfig, out: str | Path) -> RunState:
-    """Where one run stands, read from its folder (never modifies it)."""
-    config = config.resolved()
+def run_state(config: RunConfig | StoredRun, out: str | Path) -> RunState:
+    """Where one (resolved or stored) run stands, read from its folder (never modifies it)."""
     folder = store.run_dir(out, config.run_id)
     rows, cpu, detail = 0, 0.0, ""
     metrics = folder / METRICS
@@ -64,13 +60,13 @@ def run_state(config: RunConfig, out: str | Path) -> RunState:
         except Exception as error:  # a truncated or foreign file: report it, leave it in place
             return RunState(config.run_id, "corrupt", 0, config.epochs, 0.0,
                             f"{metrics}: unreadable ({type(error).__name__})")
-    if rows >= config.epochs and not (folder / checkpoint.CHECKPOINT).exists():
+    if rows >= config.epochs and not (folder / CHECKPOINT).exists():
         state = "done"
     elif _is_locked(folder):
         state = "running"
     elif (folder / FAILED).exists():
         state, detail = "failed", json.loads((folder / FAILED).read_text()).get("error", "")
-    elif rows > 0 or (folder / checkpoint.CHECKPOINT).exists():
+    elif rows > 0 or (folder / CHECKPOINT).exists():
         state = "partial"
     else:
         state = "missing"
@@ -100,7 +96,7 @@ def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None) -> 
         if state.state == "corrupt" and not force:
             return {"run_id": config.run_id, "status": "corrupt", "seconds": 0.0, "error": state.detail}
         if force:
-            for name in (METRICS, checkpoint.CHECKPOINT, FAILED, "model.zip", "normalizer.pkl"):
+            for name in (METRICS, CHECKPOINT, FAILED, *POLICY_FILES):
                 (folder / name).unlink(missing_ok=True)
         (folder / FAILED).unlink(missing_ok=True)
         try:

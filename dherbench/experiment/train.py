@@ -9,6 +9,7 @@ caught goal freezes this is close to last-step success, which is reported too.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,12 +22,12 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from ..baselines.dher import DHERReplayBuffer
-from ..baselines.methods import ALGOS, METHODS, REPLAYS, replay_kwargs, split_replay_options
+from ..baselines.methods import ALGOS, REPLAYS
 from ..environments import make_env
-from ..environments.fetch import HORIZON
+from ..seam import sb3
 from . import checkpoint, store
-from .config import RunConfig
+from .config import RunConfig, canonical
+from .provenance import provenance
 
 EVAL_SEED_OFFSET = 1_000_003  # test episodes never reuse a training seed
 
@@ -58,53 +59,45 @@ class Run:
     """Everything one run holds while it trains."""
 
     config: RunConfig
+    effective: dict  # what everything below was built from (config.effective())
     model: object
     train_env: VecNormalize | DummyVecEnv
     eval_env: DummyVecEnv
 
 
-def _env_factory(config: RunConfig, reward_type: str) -> Callable:
-    kwargs = dict(config.env_kwargs)
-    kwargs.update(velocity=config.velocity, reward_type=reward_type)
-    return lambda: make_env(config.task, **kwargs)
+def _vec_env(task: str, parameters: dict, n_envs: int) -> DummyVecEnv:
+    return DummyVecEnv([lambda: make_env(task, **parameters)] * n_envs)
 
 
 def build_run(config: RunConfig) -> Run:
-    """Model, training env and test env for a resolved config, seeded."""
+    """Model, training env and test env, built from the config's effective configuration, seeded."""
     config = config.resolved()
+    effective = config.effective()
+    task, algo, replay = effective["task"], effective["algorithm"], effective["replay"]
     th.set_num_threads(1)
     set_random_seed(config.seed)
-    method, algo = METHODS[config.method], ALGOS[config.algo]
 
-    train_env = DummyVecEnv([_env_factory(config, method.reward_type)] * algo.n_envs)
-    if algo.normalize:
-        # Baselines' normaliser: std floored at eps = 0.01 (here as variance 1e-4), clip 5.
-        train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False, clip_obs=5.0, epsilon=1e-4,
-                                 gamma=0.98)
-    eval_env = DummyVecEnv([_env_factory(config, "sparse")] * algo.n_envs)
+    train_env = _vec_env(task["name"], task["parameters"], algo["n_envs"])
+    if algo["normalizer"] is not None:
+        train_env = VecNormalize(train_env, **algo["normalizer"])
+    eval_env = _vec_env(task["name"], {**task["parameters"], "reward_type": "sparse"}, algo["n_envs"])
 
-    hyper = dict(algo.hyperparameters)
-    overrides, replay_options = split_replay_options(method, dict(config.hyperparameters))
-    hyper.update(overrides)
-    if "planned_total_steps" in hyper and "planned_total_steps" not in dict(config.hyperparameters):
-        hyper["planned_total_steps"] = config.epochs * config.episodes_per_epoch * HORIZON
-    if algo.noise_std is not None:
+    arguments = copy.deepcopy(algo["arguments"])  # the constructors write into some (policy_kwargs)
+    if algo["noise_std"] is not None:
         n_actions = int(np.prod(train_env.action_space.shape))
-        hyper["action_noise"] = NormalActionNoise(np.zeros(n_actions), np.full(n_actions, algo.noise_std))
-    buffer_cls, _ = REPLAYS[method.replay]
-    threshold = train_env.get_attr("distance_threshold", [0])[0]
-    terminal = bool(train_env.get_attr("terminates_on_success", [0])[0])
-    model = algo.cls(
-        "MultiInputPolicy",
+        arguments["action_noise"] = NormalActionNoise(np.zeros(n_actions), np.full(n_actions, algo["noise_std"]))
+    model = ALGOS[algo["name"]].cls(
+        algo["policy"],
         train_env,
-        replay_buffer_class=buffer_cls,
-        replay_buffer_kwargs={**replay_kwargs(method, threshold, terminal, config.seed), **replay_options},
+        replay_buffer_class=REPLAYS[replay["name"]].cls,
+        replay_buffer_kwargs=copy.deepcopy(replay["options"]),
         seed=config.seed,
         device="cpu",
         verbose=0,
-        **hyper,
+        **arguments,
     )
-    return Run(config, model, train_env, eval_env)
+    model.set_logger(sb3.silent_logger())  # SB3's default logger leaves a temporary folder per run
+    return Run(config, effective, model, train_env, eval_env)
 
 
 def epoch_seed(config: RunConfig, epoch: int, offset: int = 0) -> int:
@@ -120,10 +113,8 @@ def begin_epoch(run: Run, epoch: int) -> None:
     """
     model, env = run.model, run.train_env
     env.seed(epoch_seed(run.config, epoch))
-    model._last_obs = env.reset()
-    if isinstance(env, VecNormalize):
-        model._last_original_obs = env.get_original_obs()
-    model._last_episode_starts = np.ones(env.num_envs, dtype=bool)
+    obs = env.reset()
+    sb3.start_episodes(model, obs, env.num_envs, env.get_original_obs() if isinstance(env, VecNormalize) else None)
 
 
 def evaluate(run: Run, episodes: int, seed: int) -> dict[str, float]:
@@ -159,7 +150,7 @@ def q_mean(run: Run) -> float:
     model = run.model
     if model.replay_buffer.size() == 0:
         return float("nan")
-    data = model.replay_buffer.sample(256, env=model._vec_normalize_env)
+    data = model.replay_buffer.sample(256, env=sb3.vec_normalize_env(model))
     with th.no_grad():
         if hasattr(model, "q_net"):
             q = model.q_net(data.observations).max(dim=1)[0]
@@ -169,16 +160,18 @@ def q_mean(run: Run) -> float:
 
 
 def train_epoch(run: Run, epoch: int) -> dict:
-    """One epoch of training and testing; returns its metrics row."""
+    """One epoch of training and testing; returns its metrics row (columns: ``store.METRICS_SCHEMA``)."""
     config, model = run.config, run.model
-    algo = ALGOS[config.algo]
+    schedule, n_envs = run.effective["schedule"], run.effective["algorithm"]["n_envs"]
     start = time.perf_counter()
     steps_before = model.num_timesteps
-    # DDPG's epoch ends with its step budget (ending it from the callback would skip the
-    # last cycle's updates); DQN's after a number of episodes, whatever their lengths.
-    stats = EpisodeStats(stop_after=config.episodes_per_epoch if algo.discrete else None)
+    # Episodes of fixed length: the epoch ends with its step budget (ending it from the callback
+    # would skip the last cycle's updates). Episodes that end on success (Dy-Snake): after a
+    # number of episodes, whatever their lengths.
+    stats = EpisodeStats(stop_after=config.episodes_per_epoch if run.effective["task"]["terminates_on_success"]
+                         else None)
     model.learn(
-        total_timesteps=config.episodes_per_epoch * HORIZON,
+        total_timesteps=config.episodes_per_epoch * schedule["horizon"],
         callback=stats,
         reset_num_timesteps=False,
         log_interval=None,
@@ -187,9 +180,7 @@ def train_epoch(run: Run, epoch: int) -> dict:
     collect_and_update_s = time.perf_counter() - start
     losses = model.pop_train_stats()
     test = evaluate(run, config.test_episodes, epoch_seed(config, epoch, EVAL_SEED_OFFSET))
-    buffer = model.replay_buffer
-    dher = isinstance(buffer, DHERReplayBuffer)
-    row = {
+    return {
         "run_id": config.run_id,
         "task": config.task,
         "method": config.method,
@@ -200,19 +191,16 @@ def train_epoch(run: Run, epoch: int) -> dict:
         "episodes": (epoch + 1) * config.episodes_per_epoch,
         "env_steps": int(model.num_timesteps),
         "epoch_env_steps": int(model.num_timesteps - steps_before),
-        "updates": int(model._n_updates),
+        "updates": sb3.n_updates(model),
         "train_success_rate": stats.successes / max(stats.episodes, 1),
         **test,
         **losses,
         "q_mean": q_mean(run),
-        "dher_matches": int(len(buffer.index)) if dher else 0,
-        "dher_matches_found": int(buffer.index.total_found) if dher else 0,
-        "dher_assembled_fraction": float(buffer.pop_assembled_fraction()) if dher else 0.0,
+        **model.replay_buffer.epoch_metrics(),
         "train_s": collect_and_update_s,
         "wall_s": time.perf_counter() - start,
-        "n_envs": algo.n_envs,
+        "n_envs": n_envs,
     }
-    return row
 
 
 def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[dict], None] | None = None,
@@ -225,21 +213,21 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
     """
     config = config.resolved()
     folder = store.run_dir(out, config.run_id)
-    store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
     run = build_run(config)
+    store.write_json(folder / store.CONFIG, stored_config(config, run.effective))
     rows, first = [], 0
     state = checkpoint.load(folder) if resume else None
     if state is not None:
         checkpoint.restore(run, state)
         rows, first = list(state["rows"]), state["epoch"] + 1
-        store.write_metrics(folder / "metrics.parquet", rows)
+        store.write_metrics(folder / store.METRICS, rows)
     for epoch in range(first, config.epochs):
         begin_epoch(run, epoch)
         rows.append(train_epoch(run, epoch))
         start = time.perf_counter()
         checkpoint.save(run, epoch, rows, folder)
         rows[-1]["checkpoint_s"] = time.perf_counter() - start
-        store.write_metrics(folder / "metrics.parquet", rows)
+        store.write_metrics(folder / store.METRICS, rows)
         if on_epoch is not None:
             on_epoch(rows[-1])
     finish(run, folder)
@@ -248,7 +236,13 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
 
 def finish(run: Run, folder: Path) -> None:
     """Keep the trained policy (for videos and evaluation) and drop the bulky checkpoint."""
-    store.atomic_write(folder / "model.zip", lambda tmp: run.model.save(tmp))
+    store.atomic_write(folder / store.MODEL, lambda tmp: run.model.save(tmp))
     if isinstance(run.train_env, VecNormalize):
-        store.atomic_write(folder / "normalizer.pkl", lambda tmp: run.train_env.save(tmp))
-    (folder / checkpoint.CHECKPOINT).unlink(missing_ok=True)
+        store.atomic_write(folder / store.NORMALIZER, lambda tmp: run.train_env.save(tmp))
+    (folder / store.CHECKPOINT).unlink(missing_ok=True)
+
+
+def stored_config(config: RunConfig, effective: dict) -> dict:
+    """config.json: the request (canonical), the effective configuration its id hashes, and provenance."""
+    return {"run_id": config.run_id, **config.to_dict(), "effective": canonical(effective),
+            "provenance": {**provenance(), "classes": config.classes()}}

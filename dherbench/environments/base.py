@@ -1,0 +1,45 @@
+"""The contract every dherbench task keeps, which the replay buffers and the train loop rely on.
+
+A task is a Gymnasium goal environment (Dict observation with ``observation``,
+``achieved_goal``, ``desired_goal``) whose desired goal moves. Beyond the goal
+env API it states, as attributes:
+
+- ``goal_law``: how the goal moves this episode (a ``laws`` object with
+  ``forward`` and ``backward``); HER+ runs it backwards. Each step's
+  ``info["goal_law"]`` carries the same object.
+- ``distance_threshold``: the success tolerance (0 on a grid); reward,
+  ``info["is_success"]`` and DHER's match search all use it.
+- ``horizon``: the episode length in steps; the TimeLimit, the training
+  schedule and the goal's path all follow it.
+- ``terminates_on_success``: whether an episode ends when the goal is reached
+  (Dy-Snake) or runs to the horizon (the Fetch tasks).
+
+``check_task`` verifies a built env against this contract
+(``tests/test_tasks.py`` walks the registry with it).
+"""
+
+from __future__ import annotations
+
+import numbers
+
+HORIZON = 50  # paper and companion code: T = 50
+
+CONTRACT = ("goal_law", "distance_threshold", "horizon", "terminates_on_success", "compute_reward")
+GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
+
+
+def check_horizon(horizon) -> int:
+    if isinstance(horizon, bool) or not isinstance(horizon, numbers.Real) or horizon != int(horizon) or horizon < 1:
+        raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
+    return int(horizon)
+
+
+def check_task(env) -> None:
+    """Raise ``TypeError`` naming what a task env lacks of the contract above."""
+    env = getattr(env, "unwrapped", env)
+    missing = [name for name in CONTRACT if not hasattr(env, name)]
+    if missing:
+        raise TypeError(f"{type(env).__name__} lacks {', '.join(missing)} of the dherbench task contract")
+    keys = tuple(getattr(env.observation_space, "spaces", {}))
+    if sorted(keys) != sorted(GOAL_KEYS):
+        raise TypeError(f"{type(env).__name__}: observation keys {keys}, expected {GOAL_KEYS}")

@@ -1,0 +1,57 @@
+"""Dy-Pushing: push a box onto a goal that slides across the table (paper Sec. 5, Fig. 3c)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..seam import robotics
+from ..seam.robotics import MujocoFetchPushEnv
+from .base import HORIZON
+from .fetch_base import TABLE_REGION, LineGoalMixin
+
+
+class DyPushingEnv(LineGoalMixin, MujocoFetchPushEnv):
+    """Push a box to a goal that slides across the table.
+
+    Defaults (companion code): gripper blocked; object at initial gripper xy +
+    (0.1, U(-0.15, 0.15)); goal at initial gripper position + U(-0.15, 0.15) in
+    x and y on the table surface, moving along +y. Velocity 0.011 m/step (the
+    paper's value for the robotic tasks; the companion class default was 0.005).
+    The table is 0.70 m deep in y, so the path fits up to 0.013 m/step; 0.016
+    raises.
+    """
+
+    REGION = TABLE_REGION
+
+    def __init__(
+        self,
+        velocity: float = 0.011,
+        reward_type: str = "sparse",
+        distance_threshold: float = 0.01,
+        freeze_on_success: bool = True,
+        direction=(0.0, 1.0, 0.0),
+        start_jitter: float = 0.15,
+        horizon: int = HORIZON,
+        **kwargs,
+    ):
+        self._init_line(direction, start_jitter)
+        self._setup(MujocoFetchPushEnv, velocity, reward_type, distance_threshold, freeze_on_success, horizon,
+                    kwargs, (velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter,
+                             horizon))
+        self._start_goal()  # fail early on a path that cannot fit
+
+    def _anchor(self):
+        anchor = self.initial_gripper_xpos[:3].copy()
+        anchor[2] = self.height_offset  # on the table
+        return anchor
+
+    def _reset_sim(self):
+        """The companion code's object start: 0.1 m ahead of the gripper, y jittered."""
+        super()._reset_sim()
+        object_xy = self.initial_gripper_xpos[:2] + np.array([0.1, self.np_random.uniform(-0.15, 0.15)])
+        utils = robotics.mujoco_utils(self)
+        object_qpos = utils.get_joint_qpos(self.model, self.data, "object0:joint")
+        object_qpos[:2] = object_xy
+        utils.set_joint_qpos(self.model, self.data, "object0:joint", object_qpos)
+        robotics.mujoco_bindings(self).mj_forward(self.model, self.data)
+        return True

@@ -1,0 +1,53 @@
+"""Where and with what a run was computed: recorded in its config.json, never hashed into its id.
+
+Package versions, Python, platform, and the git commit of the dherbench
+checkout (with whether its tree had uncommitted changes), so that a stored
+run says which code made it even where its configuration cannot.
+"""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import sys
+from datetime import datetime, timezone
+from functools import lru_cache
+from importlib import metadata
+from pathlib import Path
+
+PACKAGES = ("dherbench", "stable-baselines3", "torch", "gymnasium", "gymnasium-robotics", "mujoco", "numpy",
+            "scipy")
+
+
+def _version(package: str) -> str | None:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+@lru_cache(maxsize=1)
+def _git() -> dict:
+    """The checkout's commit and dirtiness, or nulls when dherbench is not run from a git checkout."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        status = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {"git_commit": None, "git_dirty": None}
+    return {"git_commit": commit, "git_dirty": bool(status.strip())}
+
+
+def provenance() -> dict:
+    from .. import __version__
+
+    return {
+        "dherbench_version": __version__,
+        "packages": {p: _version(p) for p in PACKAGES},
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        **_git(),
+    }

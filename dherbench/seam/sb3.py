@@ -1,0 +1,123 @@
+"""stable-baselines3's privates, named once (see ``dherbench.seam``).
+
+Hook methods our subclasses override or call are checked on the classes at
+import. Instance attributes exist only once an object is built; they are read
+and written through the functions below, which turn an ``AttributeError``
+into a one-line ``SeamError`` (and ``tests/test_seam.py`` builds the objects
+to check every one of them).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import stable_baselines3
+from stable_baselines3 import DQN, HerReplayBuffer
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
+
+from . import check, missing_attribute
+
+SUPPORTED = "2.9.x"  # the minor version the code and its exactness tests were written against
+INSTALLED = stable_baselines3.__version__
+
+# hooks we override (an override of a renamed hook would silently never run) or call
+ALGORITHM_HOOKS = ("_sample_action", "_setup_model", "_update_learning_rate")
+DQN_HOOKS = ("_on_step",)
+HER_BUFFER_HOOKS = ("_sample_goals", "_compute_episode_length", "_normalize_obs", "_normalize_reward")
+VEC_NORMALIZE_HOOKS = ("_normalize_obs",)
+
+# instance attributes (checked where used, and by tests/test_seam.py on built objects)
+MODEL_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
+MODEL_STATE = ("_last_obs", "_last_original_obs", "_last_episode_starts", "_vec_normalize_env")
+HER_BUFFER_STATE = ("_current_ep_start", "ep_start", "ep_length", "infos")
+LOGGER_STATE = ("name_to_value",)
+
+check("stable-baselines3", INSTALLED, SUPPORTED, OffPolicyAlgorithm, ALGORITHM_HOOKS)
+check("stable-baselines3", INSTALLED, SUPPORTED, DQN, DQN_HOOKS)
+check("stable-baselines3", INSTALLED, SUPPORTED, HerReplayBuffer, HER_BUFFER_HOOKS)
+check("stable-baselines3", INSTALLED, SUPPORTED, VecNormalize, VEC_NORMALIZE_HOOKS)
+if not INSTALLED.startswith(SUPPORTED.rstrip("x")):
+    warnings.warn(f"stable-baselines3 {INSTALLED} is untested with dherbench (supported: {SUPPORTED}); "
+                  "runs may not be bit-identical to stored ones", stacklevel=2)
+
+
+def _get(owner: object, name: str):
+    try:
+        return getattr(owner, name)
+    except AttributeError:
+        raise missing_attribute("stable-baselines3", INSTALLED, SUPPORTED, owner, name) from None
+
+
+# the algorithm ---------------------------------------------------------------------------------------------
+def n_updates(model: OffPolicyAlgorithm) -> int:
+    return int(_get(model, "_n_updates"))
+
+
+def count_update(model: OffPolicyAlgorithm) -> int:
+    """One more gradient step in SB3's own counter (logged, checkpointed); returns the new count."""
+    model._n_updates = _get(model, "_n_updates") + 1
+    return model._n_updates
+
+
+def vec_normalize_env(model: OffPolicyAlgorithm):
+    """The VecNormalize the model samples through (None without one)."""
+    return _get(model, "_vec_normalize_env")
+
+
+def start_episodes(model: OffPolicyAlgorithm, obs, n_envs: int, original_obs=None) -> None:
+    """Tell the collection loop that all ``n_envs`` envs have just been reset to ``obs``
+    (``original_obs``: the unnormalised observation, where a VecNormalize is used)."""
+    for name in MODEL_STATE[:3]:
+        _get(model, name)
+    model._last_obs = obs
+    if original_obs is not None:
+        model._last_original_obs = original_obs
+    model._last_episode_starts = np.ones(n_envs, dtype=bool)
+
+
+def counters(model: OffPolicyAlgorithm) -> dict:
+    """SB3's progress counters (what a resumed run must continue from)."""
+    return {name: _get(model, name) for name in MODEL_COUNTERS if hasattr(model, name)}
+
+
+def set_counters(model: OffPolicyAlgorithm, values: dict) -> None:
+    for name, value in values.items():
+        _get(model, name)
+        setattr(model, name, value)
+
+
+def logged_values(logger: Logger) -> dict:
+    """What ``logger.record`` collected since the last dump."""
+    return _get(logger, "name_to_value")
+
+
+def silent_logger() -> Logger:
+    """A logger that writes nothing (SB3's default creates a temporary folder per run)."""
+    return Logger(folder=None, output_formats=[])
+
+
+# the HER buffer --------------------------------------------------------------------------------------------
+def current_episode_starts(buffer: HerReplayBuffer):
+    """Row where each env's episode in progress began."""
+    return _get(buffer, "_current_ep_start")
+
+
+def sample_her_goals(buffer: HerReplayBuffer, batch_indices, env_indices):
+    """HER's goal selection ('future', 'final', 'episode') for stored transitions."""
+    return buffer._sample_goals(batch_indices, env_indices)
+
+
+def normalize_obs(buffer, obs: dict, env):
+    return buffer._normalize_obs(obs, env)
+
+
+def normalize_reward(buffer, reward, env):
+    return buffer._normalize_reward(reward, env)
+
+
+def normalize_with(env: VecNormalize, value, rms):
+    """VecNormalize's element-wise normalisation of one key, without its dict deep copy."""
+    return env._normalize_obs(value, rms)
