@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from . import __version__
 from .baselines.methods import ALGOS, METHODS
 from .environments import TASKS
 
@@ -17,8 +18,17 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, help="Reproduce DH
 console = Console()
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"dherbench {__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_print_version, is_eager=True,
+                                 help="print dherbench's version and exit"),
+) -> None:
     """Reproduce DHER (Fang et al., ICLR 2019) on a current stack."""
 
 
@@ -198,7 +208,7 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
 
 @app.command()
 def run(
-    grid: str = typer.Argument(..., help="a grid in sweeps/ (fig3, velocity, snake, herplus, full) or a .toml path"),
+    grid: str = typer.Argument(..., help="a shipped grid (fig3, velocity, snake, herplus, full) or a .toml path"),
     seeds: int = typer.Option(None, help="seeds per cell (default: the grid's; 1 with --smoke)"),
     epochs: int = typer.Option(None, help="epochs per run (default: the grid's schedule)"),
     jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),

@@ -1,4 +1,4 @@
-"""Experiment grids: TOML files in ``sweeps/`` expanded into RunConfigs.
+"""Experiment grids: TOML files in ``dherbench/sweeps/`` expanded into RunConfigs.
 
 A grid names tasks, methods, velocities and a seed count; expansion crosses
 them, drops the cells a task cannot run (with the reason), and de-duplicates
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass, field
+from importlib.resources import files
 from pathlib import Path
 
 from ..baselines.methods import default_algo, get_algo, get_method
@@ -16,7 +17,8 @@ from ..environments import get_task
 from ..environments.rewards import check_positive
 from .config import RunConfig
 
-SWEEPS_DIR = Path(__file__).resolve().parents[2] / "sweeps"
+# the paper's grids ship as package data, so an installed dherbench finds them from any directory
+SWEEPS_DIR = files("dherbench") / "sweeps"
 _KEYS = {"description", "figures", "tasks", "methods", "velocities", "seeds", "schedule", "hyperparameters",
          "env_kwargs", "algo"}
 _SCHEDULE_KEYS = {"epochs", "episodes_per_epoch", "test_episodes"}
@@ -38,17 +40,21 @@ class Grid:
 
 
 def available_grids() -> list[str]:
-    return sorted(p.stem for p in SWEEPS_DIR.glob("*.toml"))
+    """The names of the shipped grids (``dherbench/sweeps/*.toml``)."""
+    if not SWEEPS_DIR.is_dir():
+        return []
+    return sorted(p.name.removesuffix(".toml") for p in SWEEPS_DIR.iterdir() if p.name.endswith(".toml"))
 
 
 def load_grid(name_or_path: str | Path) -> Grid:
-    """A grid by name (a file in sweeps/) or by path; one-line errors name the choices."""
+    """A grid by name (one shipped in dherbench/sweeps/) or by path; one-line errors name the choices."""
     path = Path(name_or_path)
     if not path.suffix:
         path = SWEEPS_DIR / f"{name_or_path}.toml"
-    if not path.exists():
-        raise ValueError(f"unknown grid {str(name_or_path)!r}; choose one of {', '.join(available_grids())} "
-                         "or give a path to a .toml file")
+    if not path.is_file():
+        names = available_grids()
+        choices = f"choose one of {', '.join(names)} or give" if names else "no grids are installed; give"
+        raise ValueError(f"unknown grid {str(name_or_path)!r}; {choices} a path to a .toml file")
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as error:
@@ -64,7 +70,7 @@ def load_grid(name_or_path: str | Path) -> Grid:
         if not data.get(key):
             raise ValueError(f"grid {path}: '{key}' must list at least one entry")
     grid = Grid(
-        name=path.stem,
+        name=Path(name_or_path).stem,
         tasks=tuple(get_task(t).name for t in data["tasks"]),
         methods=tuple(get_method(m).name for m in data["methods"]),
         velocities=tuple(check_positive("velocity", v) for v in data.get("velocities", ())),
