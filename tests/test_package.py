@@ -136,3 +136,20 @@ def test_sb3_replay_reads_the_task_facts_from_the_env():
     assert reaching["replay_buffer_kwargs"]["terminal_on_success"] is False
     assert dherbench.sb3_replay("dher", make_vec_env("dherbench/DyReaching-v0"))["replay_buffer_kwargs"][
         "distance_threshold"] == 0.01
+
+
+def test_report_provenance_of_an_installed_package(tmp_path, monkeypatch):
+    """An installed dherbench inside some git repository reports no commit of that repository."""
+    from dherbench.analysis import report
+
+    repo = tmp_path / "somebody-elses-repo"
+    installed = repo / "venv" / "lib" / "python3.11" / "site-packages" / "dherbench" / "analysis" / "report.py"
+    installed.parent.mkdir(parents=True)
+    installed.write_text("")
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "commit", "-q", "--allow-empty", "-m", "x"], check=True)
+    monkeypatch.setattr(report, "__file__", str(installed))
+    assert report.git_commit() == "unknown (an installed package, not a checkout)"
+    monkeypatch.setattr(dherbench, "__version__", "9.9.9")
+    assert report.versions()["dherbench"] == "9.9.9"

@@ -265,6 +265,11 @@ def evaluate_claims(figures: dict[str, FigureData]) -> list[ClaimResult]:
 def versions() -> dict[str, str]:
     found = {}
     for name in PACKAGES:
+        if name == "dherbench":  # the code that runs, also from a checkout on PYTHONPATH
+            from .. import __version__
+
+            found[name] = __version__
+            continue
         try:
             found[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
@@ -274,6 +279,8 @@ def versions() -> dict[str, str]:
 
 def git_commit() -> str:
     root = Path(__file__).resolve().parents[2]
+    if not (root / "pyproject.toml").is_file():  # an installed package: any repository around it is not ours
+        return "unknown (an installed package, not a checkout)"
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
         if sha.returncode != 0:
