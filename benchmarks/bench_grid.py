@@ -18,11 +18,8 @@ import argparse
 import os
 import tempfile
 import time
-from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
-
-SWEEPS = Path(__file__).resolve().parents[1] / "sweeps"
 
 
 def round_s(configs, jobs: int) -> float:
@@ -40,7 +37,7 @@ def round_s(configs, jobs: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grid", default="fig3", help="a grid in sweeps/ (its --smoke runs are used)")
+    parser.add_argument("--grid", default="fig3", help="a shipped grid or a .toml path (its --smoke runs are used)")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--epochs", type=int, default=None, help="epochs per run (default: the smoke schedule's)")
     parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
@@ -48,7 +45,7 @@ def main() -> None:
 
     from dherbench.experiment.grid import expand, load_grid
 
-    configs, _ = expand(load_grid(SWEEPS / f"{args.grid}.toml"), epochs=args.epochs, smoke=True)
+    configs, _ = expand(load_grid(args.grid), epochs=args.epochs, smoke=True)
     workers = [int(w) for w in args.workers.split(",")]
     times: dict[int, list[float]] = {w: [] for w in workers}
     for _ in range(args.rounds):
