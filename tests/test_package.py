@@ -153,3 +153,9 @@ def test_report_provenance_of_an_installed_package(tmp_path, monkeypatch):
     assert report.git_commit() == "unknown (an installed package, not a checkout)"
     monkeypatch.setattr(dherbench, "__version__", "9.9.9")
     assert report.versions()["dherbench"] == "9.9.9"
+
+
+def test_gymnasium_imports_dherbench_from_a_module_qualified_id():
+    script = ("import gymnasium as gym; env = gym.make('dherbench:dherbench/DySnake-v0'); "
+              "assert env.spec.id == 'dherbench/DySnake-v0'")
+    subprocess.run([sys.executable, "-c", script], check=True, cwd=ROOT)

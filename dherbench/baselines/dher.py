@@ -34,6 +34,9 @@ from .relabel import relabelled_dones, task_rewards, to_samples
 class DHERReplayBuffer(FastHerReplayBuffer):
     """Replay buffer with DHER's experience assembly, for any SB3 off-policy algorithm.
 
+    SB3 users pass ``replay_buffer_class=DHERReplayBuffer`` and the options below in
+    ``replay_buffer_kwargs=``; SB3 supplies the size, spaces, device and ``env``.
+
     :param distance_threshold: the task's success tolerance (0 on a grid).
     :param future_p: the companion code's assembled share before the success discount.
     :param success_window: episodes over which the recent success rate is taken.

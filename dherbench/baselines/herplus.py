@@ -23,7 +23,8 @@ class HerPlusReplayBuffer(FastHerReplayBuffer):
     """A HerReplayBuffer whose virtual goals follow the task's law (strategy 'future').
 
     Usable as ``replay_buffer_class`` by any SB3 off-policy algorithm with a goal
-    environment that reports ``info["goal_law"]`` (every dherbench task does).
+    environment that reports ``info["goal_law"]`` (every dherbench task does); its
+    options (``n_sampled_goal``, ``terminal_on_success``) go in ``replay_buffer_kwargs``.
     """
 
     def __init__(self, *args, terminal_on_success: bool = False, **kwargs):
