@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from . import environments  # noqa: F401  (registers the tasks)
+__version__ = "0.1.0"  # the one place the version is written; pyproject.toml reads it (set first: any
+# module may import it, during the package's own import too)
 
-__version__ = "0.1.0"  # the one place the version is written; pyproject.toml reads it
+from . import environments  # noqa: E402  (registers the tasks)
 
 TASK_IDS: dict[str, str] = {spec.name: spec.env_id for spec in environments.TASKS.values()}
 """CLI task name -> Gymnasium id, e.g. ``TASK_IDS["dy-reaching"] == "dherbench/DyReaching-v0"``."""
