@@ -58,7 +58,7 @@ def sb3_replay(method: str, env: Any, *, seed: int | None = None, **options: Any
     :param env: the environment you train on (a Gymnasium env or an SB3 VecEnv);
         its success tolerance (``distance_threshold``, default 0.01) and whether its
         episodes end on success (``terminates_on_success``, default False) are read
-        from it, as ``dherbench train`` does.
+        from it, as ``dherbench train`` does; None takes those defaults.
     :param seed: the buffer's own random stream (DHER's match sampling); None: fresh.
     :param options: the buffer's own options, e.g. ``future_p=0.5`` for DHER or
         ``n_sampled_goal=8`` for HER; they override the paper's defaults.

@@ -159,3 +159,8 @@ def test_gymnasium_imports_dherbench_from_a_module_qualified_id():
     script = ("import gymnasium as gym; env = gym.make('dherbench:dherbench/DySnake-v0'); "
               "assert env.spec.id == 'dherbench/DySnake-v0'")
     subprocess.run([sys.executable, "-c", script], check=True, cwd=ROOT)
+
+
+def test_sb3_replay_without_an_env_takes_the_contract_defaults():
+    kwargs = dherbench.sb3_replay("dher", None)["replay_buffer_kwargs"]
+    assert (kwargs["distance_threshold"], kwargs["terminal_on_success"]) == (0.01, False)
