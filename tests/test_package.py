@@ -164,3 +164,16 @@ def test_gymnasium_imports_dherbench_from_a_module_qualified_id():
 def test_sb3_replay_without_an_env_takes_the_contract_defaults():
     kwargs = dherbench.sb3_replay("dher", None)["replay_buffer_kwargs"]
     assert (kwargs["distance_threshold"], kwargs["terminal_on_success"]) == (0.01, False)
+
+
+@pytest.mark.parametrize("algo, task, method", [("DQN", "dy-snake", "dher"), ("SAC", "dy-circling", "herplus")])
+def test_sb3_replay_plugs_into_stock_sb3_algorithms(algo, task, method):
+    """The README's claim beyond its two examples: DQN on the grid task, SAC with HER+."""
+    import stable_baselines3
+
+    env = gym.make(dherbench.TASK_IDS[task])
+    model = getattr(stable_baselines3, algo)("MultiInputPolicy", env, learning_starts=100, seed=0,
+                                             **dherbench.sb3_replay(method, env, seed=0))
+    model.learn(total_timesteps=200)
+    assert type(model.replay_buffer).__name__ == {"dher": "DHERReplayBuffer", "herplus": "HerPlusReplayBuffer"}[method]
+    assert model.replay_buffer.size() > 0
