@@ -35,7 +35,8 @@ class DHERReplayBuffer(FastHerReplayBuffer):
     """Replay buffer with DHER's experience assembly, for any SB3 off-policy algorithm.
 
     An SB3 user passes ``replay_buffer_class=DHERReplayBuffer`` and, in
-    ``replay_buffer_kwargs``, the task facts (``contract``) and any option:
+    ``replay_buffer_kwargs``, the task facts (``contract``) and any option below;
+    SB3 supplies the size, spaces, device and ``env``.
 
     :param distance_threshold: the task's success tolerance (0 on a grid); two goals
         match when they are at most this far apart.

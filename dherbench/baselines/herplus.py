@@ -22,10 +22,10 @@ class HerPlusReplayBuffer(FastHerReplayBuffer):
     """A HerReplayBuffer whose virtual goals follow the task's law (strategy 'future').
 
     Usable as ``replay_buffer_class`` by any SB3 off-policy algorithm with a goal
-    environment that reports ``info["goal_law"]`` (every dherbench task does).
-    Arguments: those of ``FastHerReplayBuffer`` (``n_sampled_goal``, the task
-    facts of ``contract``); ``terminal_on_success`` marks a relabelled success
-    as terminal.
+    environment that reports ``info["goal_law"]`` (every dherbench task does); its
+    options go in ``replay_buffer_kwargs``: those of ``FastHerReplayBuffer``
+    (``n_sampled_goal``, the task facts of ``contract``); ``terminal_on_success``
+    marks a relabelled success as terminal.
     """
 
     def __init__(self, *args, **kwargs):
