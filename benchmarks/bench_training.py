@@ -1,10 +1,11 @@
 """Training throughput: our stack against plain torch and stock stable-baselines3, as ratios.
 
-One script, one run; prints markdown tables. "before" is the unoptimised code
-path kept beside each optimisation (stock SB3 ``HerReplayBuffer``; the DHER /
-HER+ buffers with ``reference_sampling=True``; ``CompanionDDPG(fast_update=False)``),
-"after" is what runs by default. Both give bit-identical batches and
-updates (``tests/test_exactness.py``); only the time differs.
+One script, one run; prints markdown tables. "before" is the plain reference
+of each optimisation, kept as the test oracles in ``tests/oracles.py`` (stock
+SB3 ``HerReplayBuffer`` sampling; DHER / HER+ sampling written plainly; the
+DDPG update through SB3's policy calls with torch's Adam); "after" is what runs
+by default. Both give bit-identical batches and updates
+(``tests/test_exactness.py``); only the time differs.
 
 (a) one DDPG update (3 x 256, batch 256, Dy-Reaching's Dict obs), ours vs the
     same networks' forward + backward + Adam in plain torch on pre-made tensors;
@@ -47,43 +48,43 @@ import torch.nn.functional as F  # noqa: E402
 TEST_EPISODES = 20
 
 
-def _stock_her(enabled: bool):
-    """Make build_run use SB3's own HerReplayBuffer for method 'her' (the 'before' buffer)."""
-    from stable_baselines3 import HerReplayBuffer
-
-    from dherbench.baselines import methods
-
-    cls, kwargs = methods.REPLAYS["her"]
-    if enabled:
-        methods.REPLAYS["her"] = (HerReplayBuffer, kwargs)
-    return cls, kwargs
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the reference paths (oracles.py)
 
 
 @contextmanager
-def stock_her_buffer(enabled: bool = True):
+def reference_buffers(enabled: bool = True):
+    """Make build_run use the plain reference sampling of ``tests/oracles.py`` for every relabelling method."""
     from dherbench.baselines import methods
+    from oracles import REFERENCE_SAMPLING
 
-    saved = _stock_her(enabled)
+    saved = dict(methods.REPLAYS)
+    if enabled:
+        for name, cls in REFERENCE_SAMPLING.items():
+            methods.REPLAYS[name] = methods.Replay(f"oracles:{cls.__name__}", saved[name].options)
     try:
         yield
     finally:
-        methods.REPLAYS["her"] = saved
+        methods.REPLAYS.update(saved)
 
 
 FUSED_ADAM = {"policy_kwargs": {"net_arch": [256, 256, 256], "optimizer_kwargs": {"fused": True}}}
 
 
 def build(method: str, optimised: bool, cycles: int = 50, test_episodes: int = TEST_EPISODES, hyper: dict = None):
+    """A Dy-Reaching run of one epoch of ``cycles`` cycles; ``optimised=False``: the reference paths."""
     from dherbench.experiment.config import RunConfig
     from dherbench.experiment.train import build_run
+    from oracles import plain_ddpg_train, use_torch_adam
 
-    hyper = dict(hyper or {}, **({} if optimised else {"fast_update": False}))
     config = RunConfig("dy-reaching", method, epochs=1, episodes_per_epoch=2 * cycles, test_episodes=test_episodes,
-                       hyperparameters=tuple(sorted(hyper.items())))
-    with stock_her_buffer(enabled=not optimised and method == "her"):
+                       hyperparameters=tuple(sorted((hyper or {}).items())))
+    with reference_buffers(enabled=not optimised):
         run = build_run(config)
-    if not optimised and hasattr(run.model.replay_buffer, "reference_sampling"):
-        run.model.replay_buffer.reference_sampling = True
+    if not optimised:  # the plain update with torch's Adam, keeping the losses the train loop reads
+        model = run.model
+        use_torch_adam(model)
+        model.train = lambda gradient_steps, batch_size=100: (plain_ddpg_train(model, gradient_steps, batch_size),
+                                                              model.record_losses())
     th.set_num_threads(1)
     return run
 
@@ -277,7 +278,8 @@ def epoch_stock(cycles: int, test_episodes: int) -> dict:
     learn = time.perf_counter() - start
     timer.unwrap()
     start = time.perf_counter()
-    evaluate(Run(RunConfig("dy-reaching", "her"), model, env, eval_env), test_episodes, 1)
+    stock_config = RunConfig("dy-reaching", "her")
+    evaluate(Run(stock_config, stock_config.resolved().effective(), model, env, eval_env), test_episodes, 1)
     evaluate_s = time.perf_counter() - start
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()

@@ -1,5 +1,5 @@
 """`python -m dherbench` is the `dherbench` command."""
 
-from .cli import app
+from .cli import main
 
-app()
+main()

@@ -371,5 +371,12 @@ def render(
 # --- end of analysis commands ---------------------------------------------------------------------------------
 
 
-def main() -> None:  # pragma: no cover
-    app()
+def main() -> None:
+    """The console script: the app, with a library that lacks what dherbench relies on as one line."""
+    from .seam import SeamError
+
+    try:
+        app()
+    except SeamError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise SystemExit(2) from None

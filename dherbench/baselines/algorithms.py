@@ -143,7 +143,7 @@ class CompanionDDPG(DDPG):
         - losses are kept as tensors and read once at the end.
         """
         self.policy.set_training_mode(True)
-        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        sb3.update_learning_rate(self, [self.actor.optimizer, self.critic.optimizer])
         clip_low = -1.0 / (1.0 - self.gamma)
         actor, critic, actor_target, critic_target = self.actor, self.critic, self.actor_target, self.critic_target
         q_net, q_target = critic.q_networks[0], critic_target.q_networks[0]
@@ -215,6 +215,10 @@ class RecordsTrainStats:
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         super().train(gradient_steps, batch_size)
+        self.record_losses()
+
+    def record_losses(self) -> None:
+        """Keep the losses the last ``train`` call logged."""
         values = sb3.logged_values(self.logger)
         stats = getattr(self, "_train_stats", None)
         if stats is None:

@@ -88,7 +88,7 @@ class CachedJointUtils:
     def __init__(self, utils, model, joint_names):
         import mujoco
 
-        self._utils = utils
+        self._wrapped = utils
         names = [n for n in joint_names if n.startswith("robot")]
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
         one_dof = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
@@ -101,7 +101,7 @@ class CachedJointUtils:
         return data.qpos[self._qpos], data.qvel[self._qvel]
 
     def __getattr__(self, name):
-        return getattr(self._utils, name)
+        return getattr(self._wrapped, name)
 
 
 _COMPILED_MODELS: dict[tuple, object] = {}  # this process's compiled Fetch models: (xml, width, height) -> MjModel

@@ -23,22 +23,26 @@ from . import check, missing_attribute
 SUPPORTED = "2.9.x"  # the minor version the code and its exactness tests were written against
 INSTALLED = stable_baselines3.__version__
 
-# hooks we override (an override of a renamed hook would silently never run) or call
-ALGORITHM_HOOKS = ("_sample_action", "_setup_model", "_update_learning_rate")
-DQN_HOOKS = ("_on_step",)
-HER_BUFFER_HOOKS = ("_sample_goals", "_compute_episode_length", "_normalize_obs", "_normalize_reward")
-VEC_NORMALIZE_HOOKS = ("_normalize_obs",)
+# hooks our subclasses override (an override of a renamed hook would silently never run) ...
+ALGORITHM_OVERRIDES = ("_sample_action", "_setup_model")
+DQN_OVERRIDES = ("_on_step",)
+HER_BUFFER_OVERRIDES = ("_compute_episode_length",)
+# ... and private methods we call (only through the functions below)
+ALGORITHM_CALLS = ("_update_learning_rate",)
+HER_BUFFER_CALLS = ("_sample_goals", "_normalize_obs", "_normalize_reward")
+VEC_NORMALIZE_CALLS = ("_normalize_obs",)
 
 # instance attributes (checked where used, and by tests/test_seam.py on built objects)
-MODEL_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
+MODEL_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num")
+DQN_COUNTERS = ("_n_calls", "exploration_rate")  # DQN's target-update clock and epsilon
 MODEL_STATE = ("_last_obs", "_last_original_obs", "_last_episode_starts", "_vec_normalize_env")
 HER_BUFFER_STATE = ("_current_ep_start", "ep_start", "ep_length", "infos")
 LOGGER_STATE = ("name_to_value",)
 
-check("stable-baselines3", INSTALLED, SUPPORTED, OffPolicyAlgorithm, ALGORITHM_HOOKS)
-check("stable-baselines3", INSTALLED, SUPPORTED, DQN, DQN_HOOKS)
-check("stable-baselines3", INSTALLED, SUPPORTED, HerReplayBuffer, HER_BUFFER_HOOKS)
-check("stable-baselines3", INSTALLED, SUPPORTED, VecNormalize, VEC_NORMALIZE_HOOKS)
+check("stable-baselines3", INSTALLED, SUPPORTED, OffPolicyAlgorithm, ALGORITHM_OVERRIDES + ALGORITHM_CALLS)
+check("stable-baselines3", INSTALLED, SUPPORTED, DQN, DQN_OVERRIDES)
+check("stable-baselines3", INSTALLED, SUPPORTED, HerReplayBuffer, HER_BUFFER_OVERRIDES + HER_BUFFER_CALLS)
+check("stable-baselines3", INSTALLED, SUPPORTED, VecNormalize, VEC_NORMALIZE_CALLS)
 if not INSTALLED.startswith(SUPPORTED.rstrip("x")):
     warnings.warn(f"stable-baselines3 {INSTALLED} is untested with dherbench (supported: {SUPPORTED}); "
                   "runs may not be bit-identical to stored ones", stacklevel=2)
@@ -62,6 +66,11 @@ def count_update(model: OffPolicyAlgorithm) -> int:
     return model._n_updates
 
 
+def update_learning_rate(model: OffPolicyAlgorithm, optimizers) -> None:
+    """Set the optimisers' learning rate from the model's schedule, as SB3's own ``train`` does first."""
+    model._update_learning_rate(optimizers)
+
+
 def vec_normalize_env(model: OffPolicyAlgorithm):
     """The VecNormalize the model samples through (None without one)."""
     return _get(model, "_vec_normalize_env")
@@ -80,7 +89,8 @@ def start_episodes(model: OffPolicyAlgorithm, obs, n_envs: int, original_obs=Non
 
 def counters(model: OffPolicyAlgorithm) -> dict:
     """SB3's progress counters (what a resumed run must continue from)."""
-    return {name: _get(model, name) for name in MODEL_COUNTERS if hasattr(model, name)}
+    names = MODEL_COUNTERS + (DQN_COUNTERS if isinstance(model, DQN) else ())
+    return {name: _get(model, name) for name in names}
 
 
 def set_counters(model: OffPolicyAlgorithm, values: dict) -> None:
