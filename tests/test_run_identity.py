@@ -252,3 +252,17 @@ def test_observation_arrays_are_not_shared_between_effective_configs():
     assert RunConfig("dy-reaching", "her").resolved().effective()["algorithm"]["arguments"]["policy_kwargs"] == {
         "net_arch": [256, 256, 256]}
     assert np.isfinite(a["algorithm"]["arguments"]["learning_rate"])
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--env", "start_jitter=-1"], "dy-reaching / her (ddpg) cannot be built: ValueError: start_jitter"),
+    (["--hp", "learning_rate='fast'"], "dy-reaching / her (ddpg) cannot be built"),
+    (["--hp", "replay.goal_selection_strategy='sideways'", "--method", "herplus"], "dy-reaching / herplus (ddpg) cannot be built: KeyError"),
+])
+def test_bad_values_are_one_line_errors_before_anything_is_written(args, message, tmp_path):
+    argv = ["train", "--method", "her", *args, "--epochs", "1", "--episodes-per-epoch", "2", "--test-episodes", "1",
+            "--out", str(tmp_path)]
+    result = CliRunner().invoke(app, argv)
+    assert result.exit_code == 2, result.output
+    assert message in result.output and len([ln for ln in result.output.splitlines() if ln.strip()]) == 1
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())

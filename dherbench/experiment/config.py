@@ -19,6 +19,7 @@ any change that makes the same configuration compute something else.
 
 from __future__ import annotations
 
+import copy
 import enum
 import hashlib
 import inspect
@@ -120,7 +121,7 @@ class RunConfig:
             "task": {"name": spec.name, "parameters": parameters,
                      "terminates_on_success": facts["terminal_on_success"]},
             "algorithm": {"name": algo.name, "policy": "MultiInputPolicy",
-                          "arguments": arguments, "n_envs": algo.n_envs, "normalizer": algo.normalizer,
+                          "arguments": arguments, "n_envs": algo.n_envs, "normalizer": copy.deepcopy(algo.normalizer),
                           "noise_std": algo.noise_std},
             "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides)},
             "schedule": {"epochs": self.epochs, "episodes_per_epoch": self.episodes_per_epoch,
