@@ -35,6 +35,7 @@ class Grid:
     algo: str | None = None
     description: str = ""
     figures: tuple[str, ...] = ()
+    source: str = ""  # the file it was read from (for error messages); "" when built on the fly
 
 
 def available_grids() -> list[str]:
@@ -42,41 +43,89 @@ def available_grids() -> list[str]:
 
 
 def load_grid(name_or_path: str | Path) -> Grid:
-    """A grid by name (a file in sweeps/) or by path; one-line errors name the choices."""
+    """A grid by name (a file in sweeps/) or by path; one-line errors name the file, the key and the choices."""
     path = Path(name_or_path)
-    if not path.suffix:
+    if not path.suffix and len(path.parts) == 1:  # a bare name: a grid of sweeps/
         path = SWEEPS_DIR / f"{name_or_path}.toml"
     if not path.exists():
         raise ValueError(f"unknown grid {str(name_or_path)!r}; choose one of {', '.join(available_grids())} "
                          "or give a path to a .toml file")
+    if path.is_dir():
+        raise ValueError(f"grid {path} is a directory; give a grid name ({', '.join(available_grids())}) "
+                         "or the path of a .toml file")
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"grid {path} is not valid TOML: {error}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"grid {path}: cannot read it ({getattr(error, 'strerror', None) or error})") from None
     unknown = set(data) - _KEYS
     if unknown:
         raise ValueError(f"grid {path}: unknown keys {sorted(unknown)}; valid keys: {', '.join(sorted(_KEYS))}")
+    _check_types(path, data)
     bad_schedule = set(data.get("schedule", {})) - _SCHEDULE_KEYS
     if bad_schedule:
         raise ValueError(f"grid {path}: unknown schedule keys {sorted(bad_schedule)}; "
                          f"valid: {', '.join(sorted(_SCHEDULE_KEYS))}")
-    for key in ("tasks", "methods"):
-        if not data.get(key):
-            raise ValueError(f"grid {path}: '{key}' must list at least one entry")
-    grid = Grid(
-        name=path.stem,
-        tasks=tuple(get_task(t).name for t in data["tasks"]),
-        methods=tuple(get_method(m).name for m in data["methods"]),
-        velocities=tuple(check_positive("velocity", v) for v in data.get("velocities", ())),
-        seeds=int(data.get("seeds", 5)),
-        schedule=dict(data.get("schedule", {})),
-        hyperparameters=dict(data.get("hyperparameters", {})),
-        env_kwargs=dict(data.get("env_kwargs", {})),
-        algo=data.get("algo"),
-        description=data.get("description", ""),
-        figures=tuple(data.get("figures", ())),
-    )
+    try:
+        grid = Grid(
+            name=path.stem,
+            tasks=tuple(get_task(t).name for t in data["tasks"]),
+            methods=tuple(get_method(m).name for m in data["methods"]),
+            velocities=tuple(check_positive("velocity", v) for v in data.get("velocities", ())),
+            seeds=data.get("seeds", 5),
+            schedule=dict(data.get("schedule", {})),
+            hyperparameters=dict(data.get("hyperparameters", {})),
+            env_kwargs=dict(data.get("env_kwargs", {})),
+            algo=get_algo(data["algo"]).name if "algo" in data else None,
+            description=data.get("description", ""),
+            figures=tuple(data.get("figures", ())),
+            source=str(path),
+        )
+    except ValueError as error:
+        raise ValueError(f"grid {path}: {error}") from None
     return grid
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_list_of(check):
+    return lambda value: isinstance(value, list) and all(check(v) for v in value)
+
+
+# key -> (test of the TOML value, what is allowed, for the error message)
+_TYPES = {
+    "description": (lambda v: isinstance(v, str), "a string"),
+    "figures": (_is_list_of(lambda v: isinstance(v, str)), 'a list of figure ids, e.g. ["3a", "3b"]'),
+    "tasks": (_is_list_of(lambda v: isinstance(v, str)), 'a non-empty list of task names, e.g. ["dy-reaching"]'),
+    "methods": (_is_list_of(lambda v: isinstance(v, str)), 'a non-empty list of method names, e.g. ["her", "dher"]'),
+    "velocities": (_is_list_of(_is_number), "a list of numbers > 0, e.g. [0.011]"),
+    "seeds": (lambda v: _is_int(v) and v >= 1, "an integer >= 1 (the number of seeds per cell, 0 .. seeds-1)"),
+    "schedule": (lambda v: isinstance(v, dict), "a table with epochs, episodes_per_epoch, test_episodes"),
+    "hyperparameters": (lambda v: isinstance(v, dict), "a table of NAME = VALUE overrides"),
+    "env_kwargs": (lambda v: isinstance(v, dict), "a table of task parameters NAME = VALUE"),
+    "algo": (lambda v: isinstance(v, str), "an algorithm name, e.g. \"ddpg\""),
+}
+
+
+def _check_types(path: Path, data: dict) -> None:
+    """Each key's TOML type, before anything is built from it (no silent coercion, no traceback)."""
+    for key, value in data.items():
+        check, allowed = _TYPES[key]
+        if not check(value) or (key in ("tasks", "methods") and not value):
+            raise ValueError(f"grid {path}: '{key}' must be {allowed}, got {value!r}")
+    for key, value in data.get("schedule", {}).items():
+        if key in _SCHEDULE_KEYS and not (_is_int(value) and value >= 1):
+            raise ValueError(f"grid {path}: 'schedule.{key}' must be an integer >= 1, got {value!r}")
+    for key in ("tasks", "methods"):
+        if key not in data:
+            raise ValueError(f"grid {path}: '{key}' must list at least one entry")
 
 
 # factor -> the paper's defaults for a one-factor sweep (task, values, methods)
@@ -111,6 +160,17 @@ def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smok
     n_seeds = (1 if smoke else grid.seeds) if seeds is None else seeds
     if isinstance(n_seeds, bool) or int(n_seeds) != n_seeds or n_seeds < 1:
         raise ValueError(f"seeds must be an integer >= 1, got {n_seeds!r}")
+    if epochs is not None and (isinstance(epochs, bool) or int(epochs) != epochs or epochs < 1):
+        raise ValueError(f"epochs must be an integer >= 1, got {epochs!r}")
+    try:
+        return _expand(grid, n_seeds, epochs, smoke)
+    except ValueError as error:
+        if grid.source:
+            raise ValueError(f"grid {grid.source}: {error}") from None
+        raise
+
+
+def _expand(grid: Grid, n_seeds: int, epochs: int | None, smoke: bool) -> tuple[list[RunConfig], list[str]]:
     runs: dict[str, RunConfig] = {}
     skipped: list[str] = []
     for task_name in grid.tasks:

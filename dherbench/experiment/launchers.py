@@ -10,15 +10,22 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
+import socket
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
+from . import workers
 from .config import RunConfig
-from .runner import run_one, run_state
+from .interrupt import sigint_ignored, stop_signals
+from .runner import run_one
 
 LAUNCHERS = ("local", "ray", "slurm")
+POLL_S = 0.5  # how often the wait loops look for a stop signal and report progress
+STOP_GRACE_S = 10.0  # how long stopped workers get to unwind before SIGKILL
+RAY_CONNECT_TIMEOUT_S = 10.0  # a Ray head that does not answer within this is an error, not a hang
 
 
 def launch(configs: Sequence[RunConfig], out: str | Path, jobs: int, launcher: str = "local", force: bool = False,
@@ -40,17 +47,67 @@ def launch(configs: Sequence[RunConfig], out: str | Path, jobs: int, launcher: s
 
 
 def _local(args, jobs, on_update) -> list[dict]:
-    results = []
+    """A spawn-context process pool whose workers stop with their owner (see ``workers``)."""
+    results: list[dict] = []
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(args)), mp_context=context) as pool:
-        pending = {pool.submit(run_one, *a) for a in args}
-        while pending:
-            done, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
-            for future in done:
-                results.append(future.result())
-            if on_update is not None:
-                on_update({"finished": results, "pending": len(pending)})
+    with stop_signals() as stop:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(args)), mp_context=context,
+                                   initializer=workers.init_worker, initargs=(os.getpid(),))
+        clean = False
+        try:
+            with sigint_ignored():  # the workers are spawned here, at submit
+                pending = {pool.submit(workers.run_in_worker, *a) for a in args}
+            while pending and not stop:
+                done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                for future in done:
+                    results.append(future.result())
+                if on_update is not None:
+                    on_update({"finished": results, "pending": len(pending)})
+            stop.raise_if_set(results)
+            clean = True
+        finally:
+            if clean:
+                pool.shutdown(wait=True)
+            else:
+                _stop_pool(pool)
     return results
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel queued runs, SIGTERM the workers (they unwind and exit), SIGKILL any that linger."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + STOP_GRACE_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+    for process in processes:
+        if process.is_alive():
+            process.kill()
+            process.join(1.0)
+
+
+def check_ray_address(address: str, timeout: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """A one-line error within ``timeout`` seconds if nothing answers at a Ray head's host:port.
+
+    ``ray.init`` waits on an unreachable head without a bound; a TCP connect
+    with a timeout tells us first. "auto" and "local" are left to Ray.
+    """
+    if address in ("auto", "local"):
+        return
+    target = address.split("://", 1)[-1].rstrip("/")
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        raise ValueError(f"--address {address!r}: expected HOST:PORT (or ray://HOST:PORT, auto)")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as error:
+        reason = "no answer" if isinstance(error, TimeoutError) else (error.strerror or str(error))
+        raise ValueError(f"--address {address}: cannot reach a Ray head there ({reason}, "
+                         f"tried for {timeout:g} s)") from None
 
 
 def _ray(args, jobs, on_update, address) -> list[dict]:
@@ -60,6 +117,8 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         raise ValueError("the ray launcher needs Ray: pip install 'dherbench[ray]'") from None
     started_here = not ray.is_initialized()
     if started_here:
+        if address:
+            check_ray_address(address)
         # Ray starts workers at nice 15; here the workers *are* the work, so they
         # should not yield to everything else on the machine.
         os.environ.setdefault("RAY_worker_niceness", "0")
@@ -68,41 +127,58 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(num_cpus=1)(run_one)
-        pending = [remote.remote(*a) for a in args]
-        results = []
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1, timeout=2.0)
-            results += ray.get(done)
-            if on_update is not None:
-                on_update({"finished": results, "pending": len(pending)})
-        return results
+        with stop_signals() as stop:
+            remote = ray.remote(num_cpus=1)(run_one)
+            pending = [remote.remote(*a) for a in args]
+            results = []
+            while pending and not stop:
+                done, pending = ray.wait(pending, num_returns=1, timeout=POLL_S)
+                results += ray.get(done)
+                if on_update is not None:
+                    on_update({"finished": results, "pending": len(pending)})
+            if stop:
+                for ref in pending:  # the run's lock dies with its worker; it resumes from its checkpoint
+                    ray.cancel(ref, force=True)
+            stop.raise_if_set(results)
+            return results
     finally:
         if started_here:
             ray.shutdown()
 
 
+def check_slurm(cluster: str | None) -> None:
+    """Refuse to pretend: without Slurm, submitit would quietly run everything on this machine."""
+    if cluster in (None, "slurm") and shutil.which("sbatch") is None:
+        raise ValueError("--launcher slurm: no Slurm cluster here (sbatch is not on PATH); "
+                         "use --launcher local or --launcher ray")
+
+
 def _slurm(args, out, on_update, cluster) -> list[dict]:
+    check_slurm(cluster)
     try:
         import submitit
     except ImportError:
         raise ValueError("the slurm launcher needs submitit: pip install 'dherbench[slurm]'") from None
     executor = submitit.AutoExecutor(folder=str(Path(out) / "slurm" / "%j"), cluster=cluster)
     executor.update_parameters(cpus_per_task=1, timeout_min=24 * 60, name="dherbench")
-    jobs = executor.map_array(run_one, *zip(*args))
-    results = []
-    pending = list(jobs)
-    while pending:
-        still = []
-        for job in pending:
-            if job.done():
-                results.append(job.result())
-            else:
-                still.append(job)
-        pending = still
-        if on_update is not None:
-            on_update({"finished": results, "pending": len(pending)})
-        if pending:
-            time.sleep(2.0)
+    with stop_signals() as stop:
+        jobs = executor.map_array(run_one, *zip(*args))
+        results = []
+        pending = list(jobs)
+        while pending and not stop:
+            still = []
+            for job in pending:
+                if job.done():
+                    results.append(job.result())
+                else:
+                    still.append(job)
+            pending = still
+            if on_update is not None:
+                on_update({"finished": results, "pending": len(pending)})
+            if pending:
+                time.sleep(POLL_S)
+        if stop:
+            for job in pending:  # scancel: the job gets SIGTERM and resumes from its checkpoint next time
+                job.cancel(check=False)
+        stop.raise_if_set(results)
     return results
-

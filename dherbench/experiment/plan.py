@@ -14,7 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from .config import RunConfig
-from .runner import RunState, run_state
+from .inventory import safe_state
+from .runner import RunState
 
 # Seconds per training episode (test episodes and checkpoints included), measured on the
 # development machine with 2 runs sharing its 2 cores: DDPG on Dy-Reaching 0.65..1.1 s
@@ -43,7 +44,7 @@ def measured_speed(out: str | Path) -> dict[tuple[str, str], float]:
 def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, float]:
     """(state of each run, count per state, CPU seconds left)."""
     speed = measured_speed(out)
-    states = [run_state(c, out) for c in configs]
+    states = [safe_state(c, out) for c in configs]
     left = 0.0
     for config, state in zip(configs, states):
         if state.state == "done":

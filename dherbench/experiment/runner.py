@@ -17,7 +17,7 @@ from pathlib import Path
 
 from filelock import FileLock, Timeout
 
-from . import checkpoint, store
+from . import checkpoint, locks, store
 from .config import RunConfig
 
 LOCK = "run.lock"
@@ -41,15 +41,7 @@ def _lock(folder: Path) -> FileLock:
 
 
 def _is_locked(folder: Path) -> bool:
-    if not (folder / LOCK).exists():
-        return False
-    lock = FileLock(str(folder / LOCK), timeout=0)
-    try:
-        lock.acquire()
-    except Timeout:
-        return True
-    lock.release()
-    return False
+    return locks.is_held(folder / LOCK)  # read-only: status works on read-only storage
 
 
 def run_state(config: RunConfig, out: str | Path) -> RunState:
