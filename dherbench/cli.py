@@ -12,9 +12,22 @@ from rich.table import Table
 
 from .baselines.methods import ALGOS, METHODS
 from .environments import TASKS
+from .experiment.interrupt import sigterm_as_interrupt
+from .textout import keep_words_whole_in_help, pack, to_json
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Reproduce DHER (Fang et al., ICLR 2019).")
-console = Console()
+# Plain click help (no rich panels): at 80 columns and in a pipe it wraps instead of cutting option names.
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Reproduce DHER (Fang et al., ICLR 2019).")
+keep_words_whole_in_help()
+console = Console(soft_wrap=True)  # long lines are not hard-wrapped into a pipe or a log
+
+DEFAULT_RESULTS = Path("results")  # reference runs (committed metrics)
+SMOKE_RESULTS = Path("results-smoke")  # --smoke runs, kept apart so they never mix with the reference ones
+RESULTS_HELP = "results folder [default: results, or results-smoke with --smoke]"
+
+
+def _results(results: Path | None, smoke: bool = False) -> Path:
+    return results if results is not None else SMOKE_RESULTS if smoke else DEFAULT_RESULTS
 
 
 @app.callback()
@@ -23,16 +36,21 @@ def _root() -> None:
 
 
 @app.command()
-def envs() -> None:
+def envs(as_json: bool = typer.Option(False, "--json", help="machine-readable output")) -> None:
     """List the four dynamic-goal tasks with their parameters and defaults."""
-    table = Table(title="dherbench tasks")
-    for column in ("name", "gymnasium id", "paper", "algorithm", "max velocity", "parameters (defaults)"):
-        table.add_column(column, overflow="fold")
-    for spec in TASKS.values():
-        params = ", ".join(f"{k}={v!r}" for k, v in spec.parameters().items())
-        vmax = "-" if spec.max_velocity is None else f"{spec.max_velocity:.4f}"
-        table.add_row(spec.name, spec.env_id, spec.paper_name, "DQN" if spec.discrete else "DDPG", vmax, params)
-    console.print(table)
+    rows = [{"name": spec.name, "gymnasium_id": spec.env_id, "paper_name": spec.paper_name,
+             "algorithm": "dqn" if spec.discrete else "ddpg", "max_velocity": spec.max_velocity,
+             "parameters": spec.parameters()} for spec in TASKS.values()]
+    if as_json:
+        typer.echo(to_json(rows))
+        return
+    width = console.width
+    for row in rows:
+        vmax = "any velocity" if row["max_velocity"] is None else f"velocity up to {row['max_velocity']:.4f}"
+        head = [row["name"], row["gymnasium_id"], f"{row['paper_name']}, {row['algorithm'].upper()}, {vmax}"]
+        typer.echo("\n".join(pack(head, width, separator="   ", hanging="  ")))
+        params = [f"{k}={v!r}" for k, v in row["parameters"].items()]
+        typer.echo("\n".join(pack(params, width, indent="    ")))
 
 
 def _fail(message: str) -> None:
@@ -70,13 +88,16 @@ def train(
     algo: str = typer.Option(None, help=f"one of {', '.join(ALGOS)}; default: ddpg, or dqn on dy-snake"),
     hp: list[str] = typer.Option(None, "--hp", help="hyperparameter override NAME=VALUE (repeatable)"),
     env: list[str] = typer.Option(None, "--env", help="task parameter NAME=VALUE (repeatable)"),
-    out: Path = typer.Option(Path("results"), help="results folder"),
+    results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
     force: bool = typer.Option(False, help="retrain even if this run is already finished"),
 ) -> None:
-    """Train one run (resuming it if it was interrupted); writes <out>/runs/<run_id>/."""
+    """Train one run (resuming it if it was interrupted); writes <results>/runs/<run_id>/."""
     from .experiment.config import RunConfig
+    from .experiment.inventory import safe_state
     from .experiment.plan import check_writable
     from .experiment.runner import run_one
+
+    out = results
 
     try:
         config = RunConfig(
@@ -89,6 +110,10 @@ def train(
         _fail(str(error))
     console.print(f"run {config.run_id}: {config.task} / {config.method} ({config.algo}), velocity "
                   f"{config.velocity}, seed {config.seed}, {config.epochs} epochs -> {out}/runs/{config.run_id}")
+    before = safe_state(config, out)
+    if before.state == "partial" and not force:
+        console.print(f"resuming from epoch {before.epochs_done} ({before.epochs_done} of {config.epochs} epochs "
+                      "already done)")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
@@ -104,13 +129,32 @@ def train(
                 f"{rate:.0f} steps/s")
             bar.advance(job)
 
-        result = run_one(config.to_dict(), str(out), force=force, on_epoch=report)
+        try:
+            with sigterm_as_interrupt():
+                result = run_one(config.to_dict(), str(out), force=force, on_epoch=report)
+        except KeyboardInterrupt:
+            bar.stop()
+            _say_train_interrupted(config, out)
     if result["status"] == "skipped":
         console.print("already finished; nothing to do (--force retrains it)")
     elif result["status"] != "done":
         console.print(f"[red]{result['status']}[/red]: {result['error']} "
                       f"(traceback in {out}/runs/{config.run_id}/failed.json)" if result["error"] else result["status"])
         raise typer.Exit(1)
+
+
+def _say_train_interrupted(config, out: Path) -> None:
+    """One line on what the interruption left, then exit 130 (the shell's code for Ctrl-C)."""
+    from .experiment.inventory import safe_state
+
+    state = safe_state(config, out)
+    if state.epochs_done:
+        typer.echo(f"interrupted: run {config.run_id} is resumable, {state.epochs_done} of {state.epochs} epochs "
+                   f"stored; the same command resumes it from epoch {state.epochs_done}", err=True)
+    else:
+        typer.echo(f"interrupted: run {config.run_id} finished no epoch yet; the same command starts it again",
+                   err=True)
+    raise typer.Exit(130)
 
 
 def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
@@ -131,7 +175,8 @@ def _hours(seconds: float) -> str:
 def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: str, dry_run: bool, force: bool,
              address: str | None) -> None:
     """The body shared by `run` and `sweep`: plan, then launch what is missing."""
-    from .experiment.launchers import LAUNCHERS, launch
+    from .experiment.interrupt import Interrupted
+    from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
     from .experiment.plan import check_writable, plan
 
     try:
@@ -139,6 +184,10 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
             raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
         if jobs is not None and jobs < 1:
             raise ValueError(f"jobs must be an integer >= 1, got {jobs}")
+        if launcher == "slurm":
+            check_slurm(None)
+        if launcher == "ray" and address and not dry_run:
+            check_ray_address(address)
         check_writable(out)
     except ValueError as error:
         _fail(str(error))
@@ -147,53 +196,127 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
         console.print(f"[yellow]skipped[/yellow] {line}")
     todo = [r for r, s in zip(runs, states) if force or s.state not in ("done", "running")]
     summary = ", ".join(f"{n} {state}" for state, n in sorted(counts.items()))
-    console.print(f"{name}: {len(runs)} runs ({summary}); {len(todo)} to run; about {_hours(left)} left")
+    console.print(f"{name}: {len(runs)} runs ({summary}); {len(todo)} to run; about {_hours(left)} left "
+                  f"-> {out}")
     corrupt = [s for s in states if s.state == "corrupt"]
     for s in corrupt:
         console.print(f"[red]corrupt[/red] {s.detail} (left in place; --force retrains it)")
     if dry_run or not todo:
         return
     jobs = jobs or os.cpu_count() or 1
-    from rich.live import Live
-
-    from .experiment.runner import run_state
-
-    started = time.monotonic()
-
-    def render(update: dict) -> Table:
-        finished = update["finished"]
-        ids = {r["run_id"] for r in finished}
-        failed = sum(r["status"] == "failed" for r in finished)
-        running = []
-        for config in todo:
-            if config.run_id not in ids and len(running) < jobs:
-                state = run_state(config, out)
-                if state.state == "running":
-                    running.append((config, state))
-        elapsed = time.monotonic() - started
-        share = len(finished) / len(todo)
-        eta = f"{(elapsed / share - elapsed) / 60:.0f} min" if share > 0 else f"~{left / jobs / 60:.0f} min"
-        table = Table(title=f"{name}: done {len(finished) - failed}/{len(todo)}, running {len(running)}, "
-                            f"failed {failed}, ETA {eta}", show_edge=False)
-        for column in ("running run", "task", "method", "velocity", "seed", "epoch"):
-            table.add_column(column)
-        for config, state in running:
-            table.add_row(config.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
-                          f"{state.epochs_done}/{state.epochs}")
-        return table
-
-    with Live(render({"finished": []}), console=console, transient=False, refresh_per_second=1) as live:
-        try:
-            results = launch(todo, out, jobs, launcher, force=force, ray_address=address,
-                             on_update=lambda u: live.update(render(u)))
-        except ValueError as error:
-            _fail(str(error))
+    progress = _Progress(name, todo, out, jobs, left)
+    try:
+        with progress:
+            results = launch(todo, out, jobs, launcher, force=force, ray_address=address, on_update=progress.update)
+    except ValueError as error:
+        _fail(str(error))
+    except Interrupted as stopped:
+        _say_grid_interrupted(name, todo, out, stopped)
     failed = [r for r in results if r["status"] in ("failed", "corrupt")]
+    console.print()
     for r in failed:
         console.print(f"[red]{r['status']}[/red] {r['run_id']}: {r['error']}")
     console.print(f"{name}: {len(results) - len(failed)} of {len(results)} runs finished; {len(failed)} failed")
     if failed:
         raise typer.Exit(min(len(failed), 125))  # the exit status says how many failed
+
+
+def _say_grid_interrupted(name: str, todo, out: Path, stopped) -> None:
+    """One line: what finished, what resumes from a checkpoint, what never started; exit 130 / 143."""
+    import signal as signals
+
+    from .experiment.plan import plan
+
+    _, counts, _ = plan(todo, out)
+    done = counts.get("done", 0)
+    resumable = counts.get("partial", 0)
+    rest = len(todo) - done - resumable
+    console.print()
+    typer.echo(f"{name}: stopped by {signals.Signals(stopped.signum).name}: {done} of {len(todo)} runs finished, "
+               f"{resumable} resumable from their last finished epoch, {rest} not started; "
+               f"the same command resumes", err=True)
+    raise typer.Exit(stopped.exit_code)
+
+
+class _Progress:
+    """A grid's progress: a live table in a terminal; elsewhere (a pipe, a log, CI) plain lines.
+
+    Every finished run gets a line in both; outside a terminal a status line
+    follows every ``HEARTBEAT_S`` seconds so that a log shows the grid is alive.
+    """
+
+    HEARTBEAT_S = 60.0
+
+    def __init__(self, name: str, todo, out: Path, jobs: int, left: float):
+        self.name, self.todo, self.out, self.jobs, self.left = name, todo, out, jobs, left
+        self.by_id = {c.run_id: c for c in todo}
+        self.reported = 0
+        self.started = time.monotonic()
+        self.last_beat = self.started
+        self.live = None
+
+    def __enter__(self):
+        if console.is_terminal:
+            from rich.live import Live
+
+            self.live = Live(self._table({"finished": []}), console=console, transient=True, refresh_per_second=1)
+            self.live.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        if self.live is not None:
+            self.live.__exit__(*exc)
+        return False
+
+    def _running(self, finished_ids: set[str]):
+        from .experiment.inventory import safe_state
+
+        running = []
+        for config in self.todo:
+            if config.run_id not in finished_ids and len(running) < self.jobs:
+                state = safe_state(config, self.out)
+                if state.state == "running":
+                    running.append((config, state))
+        return running
+
+    def _headline(self, finished: list[dict], running: int) -> str:
+        failed = sum(r["status"] == "failed" for r in finished)
+        elapsed = time.monotonic() - self.started
+        share = len(finished) / len(self.todo)
+        eta = f"{(elapsed / share - elapsed) / 60:.0f} min" if share > 0 else f"~{self.left / self.jobs / 60:.0f} min"
+        return (f"{self.name}: done {len(finished) - failed}/{len(self.todo)}, running {running}, failed {failed}, "
+                f"ETA {eta}")
+
+    def _table(self, update: dict) -> Table:
+        finished = update["finished"]
+        running = self._running({r["run_id"] for r in finished})
+        table = Table(title=self._headline(finished, len(running)), box=None, title_justify="left")
+        for column in ("running run", "task", "method", "velocity", "seed", "epoch"):
+            table.add_column(column, no_wrap=True)
+        for config, state in running:
+            table.add_row(config.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
+                          f"{state.epochs_done}/{state.epochs}")
+        return table
+
+    def update(self, update: dict) -> None:
+        finished = update["finished"]
+        printer = self.live.console if self.live is not None else console
+        for result in finished[self.reported:]:
+            self.reported += 1
+            config = self.by_id.get(result["run_id"])
+            what = (f"{config.task} {config.method} v={config.velocity:g} seed {config.seed}" if config else "")
+            line = f"[{self.reported}/{len(self.todo)}] {result['status']:<8} {result['run_id']}  {what}"
+            if result.get("seconds"):
+                line += f"  {result['seconds'] / 60:.1f} min"
+            printer.print(line, markup=False, highlight=False)
+        if self.live is not None:
+            self.live.update(self._table(update))
+        elif time.monotonic() - self.last_beat >= self.HEARTBEAT_S:
+            self.last_beat = time.monotonic()
+            running = self._running({r["run_id"] for r in finished})
+            console.print(self._headline(finished, len(running)) + "; running: " +
+                          ", ".join(f"{c.run_id} (epoch {s.epochs_done}/{s.epochs})" for c, s in running),
+                          markup=False, highlight=False)
 
 
 @app.command()
@@ -204,14 +327,15 @@ def run(
     jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
     launcher: str = typer.Option("local", help="local, ray or slurm"),
     address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
-    out: Path = typer.Option(Path("results"), help="results folder"),
+    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
     smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs: every method and task in minutes"),
     dry_run: bool = typer.Option(False, help="print the plan only"),
     force: bool = typer.Option(False, help="retrain finished runs too"),
 ) -> None:
     """Run every missing or incomplete run of a grid; finished runs are skipped."""
     spec, runs, skipped = _grid_runs(grid, seeds, epochs, smoke)
-    _execute(spec.name + (" (smoke)" if smoke else ""), runs, skipped, out, jobs, launcher, dry_run, force, address)
+    _execute(spec.name + (" (smoke)" if smoke else ""), runs, skipped, _results(results, smoke), jobs, launcher,
+             dry_run, force, address)
 
 
 @app.command()
@@ -222,13 +346,13 @@ def sweep(
     methods: str = typer.Option(None, help="comma-separated methods (default: plain,her,herplus,dher)"),
     seeds: int = typer.Option(5, help="seeds per cell"),
     epochs: int = typer.Option(None, help="epochs per run (default: the algorithm's)"),
-    jobs: int = typer.Option(None),
-    launcher: str = typer.Option("local"),
-    address: str = typer.Option(None),
-    out: Path = typer.Option(Path("results")),
-    smoke: bool = typer.Option(False),
-    dry_run: bool = typer.Option(False),
-    force: bool = typer.Option(False),
+    jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
+    launcher: str = typer.Option("local", help="local, ray or slurm"),
+    address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
+    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
+    smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs"),
+    dry_run: bool = typer.Option(False, help="print the plan only"),
+    force: bool = typer.Option(False, help="retrain finished runs too"),
 ) -> None:
     """A one-factor sweep built on the fly; the same path as `run`."""
     from .experiment.grid import expand, sweep_grid
@@ -238,101 +362,146 @@ def sweep(
         runs, skipped = expand(grid, seeds=1 if smoke else seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    _execute(grid.name, runs, skipped, out, jobs, launcher, dry_run, force, address)
+    _execute(grid.name + (" (smoke)" if smoke else ""), runs, skipped, _results(results, smoke), jobs, launcher,
+             dry_run, force, address)
 
 
 @app.command()
 def status(
-    grid: str = typer.Argument(None, help="a grid name or path; default: every run stored under --out"),
-    out: Path = typer.Option(Path("results")),
-    seeds: int = typer.Option(None),
-    epochs: int = typer.Option(None),
-    smoke: bool = typer.Option(False),
+    grid: str = typer.Argument(None, help="a grid name or path; default: every run stored under --results"),
+    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
+    seeds: int = typer.Option(None, help="seeds per cell (default: the grid's)"),
+    epochs: int = typer.Option(None, help="epochs per run (default: the grid's)"),
+    smoke: bool = typer.Option(False, help="the grid's smoke form"),
+    as_json: bool = typer.Option(False, "--json", help="machine-readable output"),
 ) -> None:
-    """Per run: done / running / partial (epoch k of E) / failed / missing / corrupt, and CPU time."""
-    from .experiment.config import RunConfig
+    """Per run: done / running / partial / failed / missing / corrupt, epochs and CPU time.
+
+    Reads only: works on read-only storage; an unreadable run folder is named and skipped.
+    """
+    from .experiment.inventory import stored_runs
     from .experiment.plan import plan
 
+    out = _results(results, smoke)
+    problems: list[str] = []
     if grid is None:
-        import json
-
-        runs = [RunConfig.from_dict({k: v for k, v in json.loads(p.read_text()).items() if k != "run_id"})
-                for p in sorted(out.glob("runs/*/config.json"))]
+        runs, problems = stored_runs(out)
         name = str(out)
     else:
         spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke)
         name = spec.name + (" (smoke)" if smoke else "")
     states, counts, left = plan(runs, out)
-    table = Table(title=f"{name}: {len(runs)} runs")
+    spent = sum(s.cpu_s for s in states)
+    if as_json:
+        typer.echo(to_json({
+            "results": str(out), "grid": None if grid is None else name,
+            "runs": [{"run_id": s.run_id, "task": c.task, "method": c.method, "algo": c.algo,
+                      "velocity": c.velocity, "seed": c.seed, "state": s.state, "epochs_done": s.epochs_done,
+                      "epochs": s.epochs, "cpu_s": s.cpu_s, "detail": s.detail} for c, s in zip(runs, states)],
+            "unreadable": problems, "counts": dict(sorted(counts.items())), "cpu_s_spent": spent,
+            "cpu_s_left": left}))
+        return
+    console.print(f"{name}: {len(runs)} runs", markup=False, highlight=False)
+    table = Table(box=None, pad_edge=False)
     for column in ("run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU time"):
-        table.add_column(column)
+        table.add_column(column, no_wrap=True, justify="right" if column in ("velocity", "seed", "epochs",
+                                                                              "CPU time") else "left")
     colours = {"done": "green", "running": "cyan", "partial": "yellow", "failed": "red", "corrupt": "red"}
     for config, s in zip(runs, states):
-        label = s.state if s.state != "partial" else f"partial (epoch {s.epochs_done} of {s.epochs})"
-        if s.detail:
-            label += f": {s.detail[:80]}"
-        colour = colours.get(s.state, "white")
+        colour = colours.get(s.state, "default")
         table.add_row(s.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
-                      f"[{colour}]{label}[/{colour}]", f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
+                      f"[{colour}]{s.state}[/{colour}]", f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
     console.print(table)
-    spent = sum(s.cpu_s for s in states)
+    for s in states:
+        if s.detail:
+            console.print(f"{s.run_id} {s.state}: {s.detail}", markup=False, highlight=False)
+    for line in problems:
+        console.print(f"unreadable {line}", markup=False, highlight=False)
     console.print(", ".join(f"{n} {k}" for k, n in sorted(counts.items())) +
+                  (f", {len(problems)} unreadable" if problems else "") +
                   f"; {_hours(spent)} spent, about {_hours(left)} left")
 
 
 # --- analysis commands: plot, report, render (dherbench.analysis) -------------------------------------------
 
 
+def _require_runs(results: Path) -> None:
+    """Plot and report read stored runs: a mistyped or empty folder is an error, and nothing is created."""
+    runs = results / "runs"
+    if not runs.is_dir() or not any(runs.glob("*/metrics.parquet")):
+        _fail(f"no stored runs under {runs} (a mistyped --results? runs are stored by `dherbench train` and "
+              "`dherbench run`)")
+
+
+def _fail_output(error: OSError, what: str) -> None:
+    where = f" {error.filename}" if error.filename else ""
+    _fail(f"cannot write {what}{where}: {error.strerror or error}")
+
+
 @app.command()
 def plot(
     figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 overview (default: all)"),
-    results: Path = typer.Option(Path("results"), help="results folder (reads runs/, writes figures/)"),
+    results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder (reads runs/, writes figures/)"),
     format: str = typer.Option("png", "--format", help="png, pdf or svg"),
 ) -> None:
     """Draw the paper's figures from stored metrics into <results>/figures/fig<id>.<format>."""
-    from .analysis.figures import make_figures
+    from .analysis.figures import check_format, get_figure, make_figures
 
+    try:
+        for figure_id in figures or []:
+            get_figure(figure_id)
+        check_format(format)
+    except ValueError as error:
+        _fail(str(error))
+    _require_runs(results)
     try:
         drawn = make_figures(results, figures or None, format)
     except ValueError as error:
         _fail(str(error))
+    except OSError as error:
+        _fail_output(error, "the figures")
     for figure in drawn:
         state = "no data" if figure.empty else "partial" if figure.partial else "complete"
-        console.print(f"fig {figure.id}: {figure.path} ({state})")
+        console.print(f"fig {figure.id}: {figure.path} ({state})", markup=False, highlight=False)
         for line in figure.missing + figure.notes:
-            console.print(f"  [yellow]{line}[/yellow]")
+            console.print(f"  {line}", style="yellow", markup=False, highlight=False)
 
 
 @app.command()
-def report(results: Path = typer.Option(Path("results"), help="results folder")) -> None:
+def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder")) -> None:
     """Write <results>/REPORT.md: per figure a score table, and a verdict on each of the paper's claims."""
     from .analysis.report import write_report
 
+    _require_runs(results)
     try:
         written = write_report(results)
     except ValueError as error:
         _fail(str(error))
+    except OSError as error:
+        _fail_output(error, "the report")
     for claim in written.claims:
-        console.print(f"claim {claim.claim.number}: {claim.headline}")
-    console.print(f"report: {written.path}")
+        console.print(f"claim {claim.claim.number}: {claim.headline}", markup=False, highlight=False)
+    console.print(f"report: {written.path}", markup=False, highlight=False)
 
 
 @app.command()
 def render(
     run: str = typer.Argument(..., help="a run_id or a unique prefix of one (see `dherbench status`)"),
-    results: Path = typer.Option(Path("results"), help="results folder"),
+    results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
     episodes: int = typer.Option(3, min=1, help="deterministic episodes to record"),
-    out: Path = typer.Option(None, help="GIF path (default: <results>/runs/<run_id>/policy.gif)"),
+    gif: Path = typer.Option(None, "--gif", help="GIF path (default: <results>/runs/<run_id>/policy.gif)"),
 ) -> None:
     """Record a finished run's deterministic policy as a GIF."""
     from .analysis.render import render_run
 
     try:
-        result = render_run(results, run, episodes=episodes, out=out)
+        result = render_run(results, run, episodes=episodes, out=gif)
     except ValueError as error:
         _fail(str(error))
+    except OSError as error:
+        _fail_output(error, "the GIF")
     console.print(f"{result.path}: {result.episodes} episode(s), {result.successes} successful, {result.frames} "
-                  f"frames (every {result.stride}. step), {result.bytes / 1024:.0f} KB")
+                  f"frames (every {result.stride}. step), {result.bytes / 1024:.0f} KB", markup=False, highlight=False)
 
 
 # --- end of analysis commands ---------------------------------------------------------------------------------

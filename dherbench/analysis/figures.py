@@ -2,8 +2,10 @@
 
 A figure is a task at one velocity with a list of methods (or the overview:
 final success for every task, velocity and method). Its curves are test
-success against epochs (episodes on Dy-Snake), the mean over seeds with a 95%
-bootstrap band. The grid a figure comes from says which cells and seeds it
+success against epochs (episodes on Dy-Snake), the mean over seeds with a band
+whose meaning depends on n (a 95% bootstrap CI from 3 seeds, the range of 2,
+none for 1; the legend says which). Each method has its own colour, line style
+and markers, so identical curves stay visible. The grid a figure comes from says which cells and seeds it
 should have; missing ones are listed and the figure's title says "partial".
 Runs still training are drawn as far as they go (and make a figure partial);
 the numbers in the report use complete runs only.
@@ -33,6 +35,17 @@ METHOD_COLORS = {
     "herplus": "#8c564b",
     "dher": "#d62728",
 }
+# Line style and marker per method: identical curves (DDPG+HER under DHER at 1.0) stay distinguishable.
+METHOD_STYLES = {
+    "plain": ("-", "o"),
+    "her": ("--", "s"),
+    "dense": ("-.", "^"),
+    "dense2": (":", "v"),
+    "herplus": ((0, (5, 1, 1, 1)), "D"),
+    "dher": ((0, (1, 1.5)), "*"),
+}
+MARKERS_PER_CURVE = 8
+MIN_SEEDS_FOR_CI = 3  # below this a bootstrap "95% CI" is only the seeds' range, and is labelled so
 FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epochs (at least its last)
 
 
@@ -231,6 +244,35 @@ def _figure():
     return plt
 
 
+def band(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(mean, low, high, seeds) per point: a 95% bootstrap CI where >= 3 seeds, their range at 2, no band at 1."""
+    mean, low, high, count = stats.mean_band(matrix)
+    two = count == 2
+    if two.any():
+        with np.errstate(all="ignore"):
+            low[two] = np.nanmin(matrix[:, two], axis=0)
+            high[two] = np.nanmax(matrix[:, two], axis=0)
+    low[count < 2] = np.nan
+    high[count < 2] = np.nan
+    return mean, low, high, count
+
+
+def band_label(n: int) -> str:
+    """What the band around a curve of ``n`` seeds is."""
+    if n >= MIN_SEEDS_FOR_CI:
+        return "band: 95% bootstrap CI"
+    if n == 2:
+        return "band: range of the 2 seeds"
+    return "no band"
+
+
+def _save(fig, path: Path) -> None:
+    """Atomically (a full disk leaves the old figure, never half a new one)."""
+    from ..experiment import store
+
+    store.atomic_write(path, lambda tmp: fig.savefig(tmp, format=path.suffix.lstrip(".")))
+
+
 def plot_curves(data: FigureData, path: Path) -> None:
     plt = _figure()
     fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=100)
@@ -243,15 +285,23 @@ def plot_curves(data: FigureData, path: Path) -> None:
     if data.empty:
         ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.45")
         ax.set_xticks([])
-    for m in data.methods:
-        if not m.run_ids:
-            continue
-        mean, low, high, count = stats.mean_band(m.matrix)
-        label = f"{m.legend} (n={len(m.run_ids)}" + (f" of {len(m.expected)})" if m.expected and
-                                                    len(m.expected) != len(m.run_ids) else ")")
+    drawn = [m for m in data.methods if m.run_ids]
+    for k, m in enumerate(drawn):
+        mean, low, high, count = band(m.matrix)
+        n = len(m.run_ids)
+        seeds = f"n={n}" + (f" of {len(m.expected)}" if m.expected and len(m.expected) != n else "")
+        label = f"{m.legend} ({seeds}, {band_label(int(count.max()) if count.size else 0)})"
         color = METHOD_COLORS.get(m.method)
-        ax.plot(m.x, mean, color=color, label=label, lw=1.8, marker="o" if len(m.x) == 1 else None)
-        ax.fill_between(m.x, low, high, color=color, alpha=0.2, lw=0)
+        linestyle, marker = METHOD_STYLES.get(m.method, ("-", "o"))
+        step = max(1, len(m.x) // MARKERS_PER_CURVE)
+        ax.plot(m.x, mean, color=color, label=label, lw=1.8, linestyle=linestyle, marker=marker, markersize=5,
+                markevery=(k % step, step), zorder=3 + k)
+        if np.isfinite(low).any():
+            ax.fill_between(m.x, low, high, color=color, alpha=0.2, lw=0)
+    if data.spec.x == "epochs" or data.empty:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if not data.empty:
         ax.legend(loc="best", fontsize=8, framealpha=0.85)
     note = _footnote([data.summary()] + data.notes)
@@ -259,8 +309,10 @@ def plot_curves(data: FigureData, path: Path) -> None:
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
     fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.12 + 0.03 * lines)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        _save(fig, path)
+    finally:
+        plt.close(fig)
 
 
 @dataclass
@@ -352,8 +404,10 @@ def plot_overview(data: OverviewData, path: Path) -> None:
               "expected seeds; grey: no complete run. DDPG on the robotic tasks, DQN on Dy-Snake.")
     fig.text(0.01, 0.01, footer, fontsize=6.5, color="0.3", va="bottom", ha="left", wrap=True)
     fig.subplots_adjust(left=0.2, right=0.95, top=0.92, bottom=0.16)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        _save(fig, path)
+    finally:
+        plt.close(fig)
 
 
 def _row_label(method: str) -> str:

@@ -10,7 +10,9 @@ a run folder without metrics yet is simply absent.
 one schedule: runs that differ in epochs, episodes per epoch, test episodes,
 algorithm, hyperparameters or task parameters are different experiments and
 are never averaged together. The schedule that covers the most (method, seed)
-cells wins (ties: the longer one); the others are reported as ignored.
+cells wins (ties: the longer one), except that a smoke schedule (``--smoke``:
+the algorithm's tiny one) never wins over a reference one; the others are
+reported as ignored.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from ..environments import get_task
 FAILED = "failed.json"
 REQUIRED = ("task", "method", "velocity", "seed", "epoch", "test_success_rate")
 CONFIG_COLUMNS = ("run_id", "algo", "epochs_planned", "episodes_per_epoch", "test_episodes", "hyperparameters",
-                  "env_kwargs", "schedule", "epochs_done", "complete", "failed")
+                  "env_kwargs", "schedule", "smoke", "epochs_done", "complete", "failed")
 METRIC_COLUMNS = ("task", "method", "velocity", "seed", "epoch", "episodes", "env_steps", "test_success_rate",
                   "test_final_success_rate", "test_final_distance", "train_success_rate")
 
@@ -40,6 +42,20 @@ def _empty_frame() -> pd.DataFrame:
 def _schedule_key(config: dict) -> str:
     keys = ("algo", "epochs", "episodes_per_epoch", "test_episodes", "hyperparameters", "env_kwargs")
     return json.dumps({k: config.get(k) for k in keys}, sort_keys=True, default=str)
+
+
+def is_smoke(config: dict) -> bool:
+    """A run of the algorithm's ``--smoke`` schedule (epochs may have been overridden; the rest tells)."""
+    from ..baselines.methods import ALGOS
+
+    algo = ALGOS.get(str(config.get("algo")))
+    if algo is None:
+        return False
+    smoke = algo.smoke
+    hyper = config.get("hyperparameters") or {}
+    return (config.get("episodes_per_epoch") == smoke.get("episodes_per_epoch")
+            and config.get("test_episodes") == smoke.get("test_episodes")
+            and all(hyper.get(k) == v for k, v in smoke.get("hyperparameters", {}).items()))
 
 
 def _read_run(folder: Path) -> pd.DataFrame:
@@ -64,6 +80,7 @@ def _read_run(folder: Path) -> pd.DataFrame:
     metrics["hyperparameters"] = json.dumps(config.get("hyperparameters", {}), sort_keys=True, default=str)
     metrics["env_kwargs"] = json.dumps(config.get("env_kwargs", {}), sort_keys=True, default=str)
     metrics["schedule"] = _schedule_key(config)
+    metrics["smoke"] = is_smoke(config)
     metrics["epochs_done"] = len(metrics)
     metrics["complete"] = len(metrics) >= epochs
     metrics["failed"] = (folder / FAILED).exists()
@@ -147,11 +164,12 @@ def select(frame: pd.DataFrame, task: str, velocity: float | None, methods) -> S
     for key, group in runs.groupby("schedule"):
         cells = len(group.drop_duplicates(["method", "seed"]))
         planned = float(group["epochs_planned"].max()) * float(group["episodes_per_epoch"].fillna(1).max())
-        scores.append((cells, planned, key))
+        reference = not bool(group["smoke"].any())
+        scores.append((reference, cells, planned, key))
     scores.sort(reverse=True)
-    chosen = scores[0][2]
-    ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)})"
-               for _, _, key in scores[1:]]
+    chosen = scores[0][-1]
+    ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)}"
+               f"{'' if reference else ', smoke'})" for reference, _, _, key in scores[1:]]
     return Selection(rows[rows["schedule"] == chosen], chosen, ignored)
 
 

@@ -49,11 +49,30 @@ def find_run(results_dir: str | Path, run: str) -> Path:
     if exact:
         return exact[0]
     if not candidates:
-        raise ValueError(f"no run {run!r} under {runs}; list the run ids with `dherbench status --out {results_dir}`")
+        raise ValueError(f"no run {run!r} under {runs}; list the run ids with `dherbench status --results {results_dir}`")
     if len(candidates) > 1:
         names = ", ".join(p.name for p in candidates[:8]) + (" ..." if len(candidates) > 8 else "")
         raise ValueError(f"run prefix {run!r} matches {len(candidates)} runs ({names}); give more characters")
     return candidates[0]
+
+
+def _no_policy(folder: Path, config: dict, results_dir) -> str:
+    """Why a run has no model.zip, and the command that gets it one."""
+    from ..experiment.config import RunConfig
+    from ..experiment.inventory import safe_state
+    from ..experiment.recipe import train_command
+
+    try:
+        state = safe_state(RunConfig.from_dict({k: v for k, v in config.items() if k != "run_id"}), results_dir)
+    except Exception:  # a config.json we cannot rebuild: say what we can
+        return f"run {folder.name} has no model.zip and its config.json cannot be read back"
+    if state.state != "done":
+        return (f"run {folder.name} is {state.state} ({state.epochs_done} of {state.epochs} epochs): its policy is "
+                f"saved when it finishes; finish it with `{train_command(config, results_dir)}`")
+    elsewhere = Path(str(results_dir).rstrip("/") + "-policies")
+    return (f"run {folder.name}'s policy is not committed (only its metrics are); train it again with the same id "
+            f"(same metrics, and this time the policy is kept): `{train_command(config, elsewhere)}`, then "
+            f"`dherbench render {folder.name} --results {elsewhere}`")
 
 
 def _load_policy(folder: Path, env):
@@ -152,8 +171,7 @@ def render_run(results_dir: str | Path, run: str, episodes: int = 3, out: str | 
     if config is None:
         raise ValueError(f"run {folder.name} has no config.json")
     if not (folder / "model.zip").exists():
-        raise ValueError(f"run {folder.name} has no model.zip: only finished runs keep their policy "
-                         f"(see `dherbench status --out {results_dir}`)")
+        raise ValueError(_no_policy(folder, config, results_dir))
     env = _make_env(config, size)
     try:
         config, policy, normalizer = _load_policy(folder, env)

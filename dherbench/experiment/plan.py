@@ -63,6 +63,6 @@ def check_writable(out: str | Path) -> None:
         probe.write_text("")
         probe.unlink()
     except OSError as error:
-        raise ValueError(f"--out {out}: not writable ({error.strerror or error})") from None
+        raise ValueError(f"--results {out}: not writable ({error.strerror or error})") from None
 
 

@@ -20,6 +20,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from . import permissions
+
 
 def run_dir(out: str | Path, run_id: str) -> Path:
     return Path(out) / "runs" / run_id
@@ -29,6 +31,7 @@ def atomic_write(path: Path, write) -> None:
     """Call ``write(tmp_path)``, then rename the temporary file onto ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.fchmod(fd, permissions.file_mode())  # mkstemp's 0600 would survive the rename
     os.close(fd)
     try:
         write(Path(tmp))

@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -104,6 +105,7 @@ def build_run(config: RunConfig) -> Run:
         verbose=0,
         **hyper,
     )
+    model.set_logger(Logger(folder=None, output_formats=[]))  # else learn() makes an empty /tmp/SB3-<time>/
     return Run(config, model, train_env, eval_env)
 
 
