@@ -251,7 +251,7 @@ def test_render_snake_policy_gif(tmp_path):
     run_id = _fake_finished_run(tmp_path, "dy-snake", model, width=8, height=8)
     out = tmp_path / "videos" / "snake.gif"
     result = CliRunner().invoke(app, ["render", run_id[:6], "--results", str(tmp_path), "--episodes", "1",
-                                      "--out", str(out)])
+                                      "--gif", str(out)])
     assert result.exit_code == 0, result.output
     frames = iio.imread(out, index=None)
     assert frames.shape[0] >= 2 and frames.shape[1] >= 64 and frames.std() > 10

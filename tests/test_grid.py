@@ -151,7 +151,7 @@ def stored_run(tmp_path):
 )
 def test_bad_input_gets_one_line_and_touches_nothing(stored_run, args, message):
     out, before = stored_run
-    result = CliRunner().invoke(app, [*args, "--out", str(out), "--smoke"] if args[0] != "status" else args)
+    result = CliRunner().invoke(app, [*args, "--results", str(out), "--smoke"] if args[0] != "status" else args)
     assert result.exit_code == 2, result.output
     assert message in result.output
     assert len([line for line in result.output.strip().splitlines() if line.strip()]) <= 2
@@ -161,7 +161,7 @@ def test_bad_input_gets_one_line_and_touches_nothing(stored_run, args, message):
 def test_unwritable_out_is_a_one_line_error(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
-    result = CliRunner().invoke(app, ["run", "fig3", "--smoke", "--out", str(blocker / "results")])
+    result = CliRunner().invoke(app, ["run", "fig3", "--smoke", "--results", str(blocker / "results")])
     assert result.exit_code == 2 and "not writable" in result.output
 
 
@@ -169,12 +169,60 @@ def test_run_smoke_twice_then_status_all_done(tmp_path):
     grid = tmp_path / "mini.toml"
     grid.write_text('tasks = ["dy-reaching", "dy-snake"]\nmethods = ["her", "dher"]\nvelocities = [0.011]\n')
     runner = CliRunner()
-    first = runner.invoke(app, ["run", str(grid), "--smoke", "--jobs", "2", "--out", str(tmp_path / "r")])
+    first = runner.invoke(app, ["run", str(grid), "--smoke", "--jobs", "2", "--results", str(tmp_path / "r")])
     assert first.exit_code == 0, first.output
     assert "4 of 4 runs finished; 0 failed" in first.output
-    second = runner.invoke(app, ["run", str(grid), "--smoke", "--out", str(tmp_path / "r")])
+    second = runner.invoke(app, ["run", str(grid), "--smoke", "--results", str(tmp_path / "r")])
     assert "0 to run" in second.output
-    status = runner.invoke(app, ["status", str(grid), "--smoke", "--out", str(tmp_path / "r")])
+    status = runner.invoke(app, ["status", str(grid), "--smoke", "--results", str(tmp_path / "r")])
     assert "4 done" in status.output
-    dry = runner.invoke(app, ["run", str(grid), "--seeds", "1", "--out", str(tmp_path / "r"), "--dry-run"])
+    dry = runner.invoke(app, ["run", str(grid), "--seeds", "1", "--results", str(tmp_path / "r"), "--dry-run"])
     assert "4 runs (4 missing)" in dry.output and "CPU-hours left" in dry.output
+
+
+@pytest.mark.parametrize("line, key, allowed", [
+    ("seeds = [1, 2]", "'seeds'", "an integer >= 1"),
+    ("seeds = 2.5", "'seeds'", "an integer >= 1"),
+    ("seeds = true", "'seeds'", "an integer >= 1"),
+    ("velocities = 0.011", "'velocities'", "a list of numbers > 0"),
+    ('velocities = ["fast"]', "'velocities'", "a list of numbers > 0"),
+    ("schedule = 5", "'schedule'", "a table with epochs"),
+    ('schedule = { epochs = "5" }', "'schedule.epochs'", "an integer >= 1"),
+    ("schedule = { epochs = 2.5 }", "'schedule.epochs'", "an integer >= 1"),
+    ("hyperparameters = 3", "'hyperparameters'", "a table of NAME = VALUE"),
+    ("env_kwargs = [1]", "'env_kwargs'", "a table of task parameters"),
+    ("algo = 5", "'algo'", "an algorithm name"),
+    ('algo = "ppo"', "unknown algo 'ppo'", "choose one of ddpg, td3, sac, dqn"),
+    ("figures = '3a'", "'figures'", "a list of figure ids"),
+    ("description = 1", "'description'", "a string"),
+])
+def test_grid_file_with_a_wrong_type_names_file_key_and_allowed_values(stored_run, tmp_path_factory, line, key,
+                                                                       allowed):
+    out, before = stored_run
+    grid = tmp_path_factory.mktemp("grids") / "bad.toml"
+    grid.write_text(f'tasks = ["dy-reaching"]\nmethods = ["her"]\n{line}\n')
+    result = CliRunner().invoke(app, ["run", str(grid), "--results", str(out)])
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith(f"error: grid {grid}: ") and key in result.output and allowed in result.output
+    assert len(result.output.strip().splitlines()) == 1
+    assert _digest(out) == before
+
+
+@pytest.mark.parametrize("text, message", [
+    ('tasks = "dy-reaching"\nmethods = ["her"]\n', "'tasks' must be a non-empty list of task names"),
+    ('tasks = ["dy-reaching"]\nmethods = []\n', "'methods' must be a non-empty list of method names"),
+    ('tasks = ["dy-reaching"]\n', "'methods' must list at least one entry"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[hyperparameters]\nbogus = 1\n', "unknown hyperparameter bogus"),
+])
+def test_grid_errors_from_expansion_name_the_file_too(tmp_path, text, message):
+    grid = tmp_path / "bad.toml"
+    grid.write_text(text)
+    result = CliRunner().invoke(app, ["run", str(grid), "--dry-run", "--results", str(tmp_path / "r")])
+    assert result.exit_code == 2 and f"grid {grid}: " in result.output and message in result.output, result.output
+
+
+def test_a_directory_as_the_grid_path_is_a_one_line_error(tmp_path):
+    folder = tmp_path / "grids.toml"
+    folder.mkdir()
+    result = CliRunner().invoke(app, ["run", str(folder), "--dry-run", "--results", str(tmp_path / "r")])
+    assert result.exit_code == 2 and f"grid {folder} is a directory" in result.output, result.output

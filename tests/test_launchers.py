@@ -13,7 +13,7 @@ def test_ray_launcher_runs_a_smoke_grid_on_a_local_two_cpu_cluster(tmp_path):
     pytest.importorskip("ray")
     runner = CliRunner()
     result = runner.invoke(app, ["run", "herplus", "--smoke", "--launcher", "ray", "--jobs", "2",
-                                 "--out", str(tmp_path)])
+                                 "--results", str(tmp_path)])
     assert result.exit_code == 0, result.output
     runs, _ = expand(load_grid("herplus"), smoke=True)
     assert all(run_state(r, tmp_path).state == "done" for r in runs)
@@ -27,3 +27,70 @@ def test_slurm_launcher_through_submitit_local_executor(tmp_path):
     results = launch(runs[:2], tmp_path, jobs=2, launcher="slurm", slurm_cluster="local")
     assert sorted(r["status"] for r in results) == ["done", "done"]
     assert all(run_state(r, tmp_path).state == "done" for r in runs[:2])
+
+
+def test_slurm_launcher_without_slurm_refuses_instead_of_running_locally(tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))  # no sbatch, no srun
+    result = CliRunner().invoke(app, ["run", "herplus", "--smoke", "--launcher", "slurm", "--results", str(tmp_path)])
+    assert result.exit_code == 2, result.output
+    assert "no Slurm cluster here (sbatch is not on PATH)" in result.output
+    assert not list(tmp_path.glob("runs/*/metrics.parquet"))
+
+
+def test_ray_address_with_nothing_listening_fails_fast_in_one_line(tmp_path):
+    """Run as a subprocess: before the fix, ray.init waited on such an address with no bound."""
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    pytest.importorskip("ray")
+    with socket.socket() as probe:  # a port that was free a moment ago: nothing listens there
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    start = time.monotonic()
+    result = subprocess.run([sys.executable, "-m", "dherbench", "run", "herplus", "--smoke", "--launcher", "ray",
+                             "--address", f"127.0.0.1:{port}", "--results", str(tmp_path)],
+                            capture_output=True, text=True, timeout=120)
+    assert time.monotonic() - start < 60
+    assert result.returncode == 2, result.stderr
+    assert f"--address 127.0.0.1:{port}: cannot reach a Ray head there" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_ray_address_check_is_bounded_for_a_silent_host(monkeypatch):
+    """A head that never answers: the connect is given the timeout, and its expiry is a one-line error."""
+    import socket
+
+    from dherbench.experiment.launchers import check_ray_address
+
+    seen = {}
+
+    def silent(address, timeout=None):
+        seen["timeout"] = timeout
+        raise TimeoutError("timed out")
+
+    monkeypatch.setattr(socket, "create_connection", silent)
+    with pytest.raises(ValueError, match=r"--address 10.0.0.9:6379: cannot reach a Ray head there \(no answer, "
+                                         r"tried for 1 s\)"):
+        check_ray_address("10.0.0.9:6379", timeout=1.0)
+    assert seen["timeout"] == 1.0
+
+
+def test_ray_address_of_something_that_is_not_a_ray_head_is_one_line(tmp_path):
+    """A port that accepts but is no Ray head: Ray's own exception becomes one line, exit 2."""
+    import socket
+    import subprocess
+    import sys
+
+    pytest.importorskip("ray")
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        result = subprocess.run([sys.executable, "-m", "dherbench", "run", "herplus", "--smoke", "--launcher", "ray",
+                                 "--address", f"127.0.0.1:{port}", "--results", str(tmp_path)],
+                                capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith(f"error: --address 127.0.0.1:{port}: cannot join that Ray cluster")
+    assert len(result.stderr.strip().splitlines()) == 1

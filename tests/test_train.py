@@ -68,7 +68,7 @@ def test_run_id_ignores_spelled_out_defaults():
     ],
 )
 def test_cli_train_rejects_bad_input_in_one_line(args, message, tmp_path):
-    result = CliRunner().invoke(app, ["train", *args, "--out", str(tmp_path)])
+    result = CliRunner().invoke(app, ["train", *args, "--results", str(tmp_path)])
     assert result.exit_code == 2
     assert message in result.output
     assert not (tmp_path / "runs").exists()
@@ -100,7 +100,7 @@ def test_metrics_round_trip_with_a_column_missing_from_early_rows(tmp_path):
 
 
 def test_unknown_hyperparameter_is_a_one_line_cli_error_naming_the_valid_ones(tmp_path):
-    result = CliRunner().invoke(app, ["train", "--hp", "bogus=1", "--out", str(tmp_path)])
+    result = CliRunner().invoke(app, ["train", "--hp", "bogus=1", "--results", str(tmp_path)])
     assert result.exit_code == 2
     assert "unknown hyperparameter bogus for algo ddpg; choose from action_l2" in result.output
     assert "batch_size" in result.output and not any(tmp_path.iterdir())

@@ -8,6 +8,7 @@ uses the machine fully.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 import shutil
@@ -123,7 +124,12 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         # should not yield to everything else on the machine.
         os.environ.setdefault("RAY_worker_niceness", "0")
         if address:
-            ray.init(address=address, log_to_driver=False)
+            try:
+                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
+            except Exception as error:  # Ray's own reasons (authentication, versions, ...), in one line
+                first = str(error).strip().splitlines()[0] if str(error).strip() else ""
+                raise ValueError(f"--address {address}: cannot join that Ray cluster "
+                                 f"({type(error).__name__}: {first[:300]})") from None
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
     try:
