@@ -434,8 +434,12 @@ def _require_runs(results: Path) -> None:
 
 
 def _fail_output(error: OSError, what: str) -> None:
-    where = f" {error.filename}" if error.filename else ""
-    _fail(f"cannot write {what}{where}: {error.strerror or error}")
+    """An output problem (read-only, a file in the way, a full disk) in one line; stored runs are untouched."""
+    reason = error.strerror or str(error)
+    if isinstance(error, (FileExistsError, NotADirectoryError)):
+        reason = "a file is in the way where a folder should be"
+    where = f" to {error.filename}" if error.filename else ""
+    _fail(f"cannot write {what}{where}: {reason}")
 
 
 @app.command()

@@ -20,10 +20,11 @@ from dherbench.experiment.config import RunConfig
 EPOCHS = 10
 
 
-def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None):
+def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None,
+              test_episodes=None):
     """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve``."""
     config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
-                       episodes_per_epoch=episodes_per_epoch).resolved()
+                       episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes).resolved()
     folder = store.run_dir(root, config.run_id)
     store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
     rows = [{
@@ -200,8 +201,8 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
 def test_empty_results_plot_no_data_without_crashing(tmp_path):
     drawn = make_figures(tmp_path / "empty")
     assert all(f.empty and f.path.exists() and _variance(f.path) > 5 for f in drawn)
-    result = CliRunner().invoke(app, ["report", "--results", str(tmp_path / "empty")])
-    assert result.exit_code == 0 and "claim 8: inconclusive (no data" in result.output
+    report = write_report(tmp_path / "empty")
+    assert "inconclusive (no data" in report.claims[-1].headline
 
 
 @pytest.mark.parametrize("args, message", [
@@ -237,7 +238,7 @@ def test_render_finds_runs_by_unique_prefix_only(tmp_path):
     assert find_run(tmp_path, a).name == a and find_run(tmp_path, a[:5]).name == a
     with pytest.raises(ValueError, match=f"run prefix '{a[:4]}' matches 3 runs"):
         find_run(tmp_path, a[:4])
-    with pytest.raises(ValueError, match="has no model.zip: only finished runs keep their policy"):
+    with pytest.raises(ValueError, match=r"is partial \(1 of 10 epochs\): its policy is saved when it finishes"):
         render_run(tmp_path, a)
 
 
@@ -276,3 +277,70 @@ def test_render_fetch_policy_with_normalizer(tmp_path):
     frames = iio.imread(result.path, index=None)
     assert result.episodes == 1 and frames.shape[1:3] == (96, 96) and frames.std() > 10
     assert 2 <= len(frames) <= result.frames  # the encoder merges the held last frames into one
+
+
+# --- smoke runs never stand in for reference runs -------------------------------------------------------------
+
+
+def test_a_smoke_schedule_covering_more_cells_is_not_chosen_over_the_reference_one(tmp_path):
+    reference = {write_run(tmp_path, "dy-reaching", m, 0, rising(0.8, 2.0, 0), velocity=0.011) for m in ("her", "dher")}
+    for method in ("plain", "her", "dense", "dense2", "dher"):  # smoke: every cell, 3 seeds, 2 epochs
+        for seed in range(3):
+            write_run(tmp_path, "dy-reaching", method, seed, [1.0, 1.0], velocity=0.011, epochs=2,
+                      episodes_per_epoch=4, test_episodes=2)
+    data = figure_data(load(tmp_path), FIGURES["3a"])
+    chosen = {r for m in data.methods for r in m.run_ids}
+    assert chosen == reference
+    assert any("smoke" in note for note in data.notes)
+    only_smoke = tmp_path / "only-smoke"
+    write_run(only_smoke, "dy-reaching", "dher", 0, [1.0, 1.0], velocity=0.011, epochs=2, episodes_per_epoch=4,
+              test_episodes=2)
+    assert not figure_data(load(only_smoke), FIGURES["3a"]).empty  # with nothing else, smoke runs still show
+
+
+# --- every method visible, bands labelled by what they are --------------------------------------------------
+
+
+def _drawn_axes(monkeypatch, results, figure_id):
+    import matplotlib.figure
+
+    seen = []
+    real = matplotlib.figure.Figure.savefig
+
+    def keep(self, *args, **kwargs):
+        seen.append(self)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    make_figures(results, [figure_id])
+    return seen[-1].axes[0]
+
+
+def test_identical_curves_stay_distinguishable_and_bands_say_what_they_are(tmp_path, monkeypatch):
+    from matplotlib.collections import PolyCollection
+
+    for seed in range(5):
+        write_run(tmp_path, "dy-reaching", "dher", seed, np.ones(EPOCHS), velocity=0.011)
+    for seed in range(2):
+        write_run(tmp_path, "dy-reaching", "her", seed, np.ones(EPOCHS), velocity=0.011)  # exactly under DHER
+    write_run(tmp_path, "dy-reaching", "plain", 0, rising(0.3, 2.0, 0), velocity=0.011)
+    ax = _drawn_axes(monkeypatch, tmp_path, "3a")
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert len(lines) == 3
+    styles = {(str(line.get_linestyle()), str(line.get_marker())) for line in lines.values()}
+    assert len(styles) == 3 and all(marker not in ("None", "", " ") for _, marker in styles)
+    labels = sorted(lines)
+    assert any(label.startswith("DHER (n=5") and "95% bootstrap CI" in label for label in labels), labels
+    assert any(label.startswith("DDPG+HER (n=2") and "range of the 2 seeds" in label for label in labels), labels
+    assert any(label.startswith("DDPG (n=1") and "no band" in label for label in labels), labels
+    assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 2  # none for n = 1
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks)
+
+
+def test_short_runs_get_integer_epoch_ticks(tmp_path, monkeypatch):
+    for seed in range(3):
+        write_run(tmp_path, "dy-reaching", "dher", seed, [0.2, 0.5, 0.9], velocity=0.011, epochs=3)
+    ax = _drawn_axes(monkeypatch, tmp_path, "3a")
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks), ticks

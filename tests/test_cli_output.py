@@ -1,0 +1,197 @@
+"""The command line reads well at 80 columns and in a pipe, names its folder one way, and fails on output in one line."""
+
+import errno
+import json
+import re
+import shlex
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from dherbench.cli import app
+from dherbench.environments import TASKS
+
+COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
+COMMANDS = ("envs", "train", "run", "sweep", "status", "plot", "report", "render")
+RESULTS_COMMANDS = ("train", "run", "sweep", "status", "plot", "report", "render")
+
+
+def _invoke(*args, **kwargs):
+    return CliRunner().invoke(app, list(args), terminal_width=80, **kwargs)
+
+
+@pytest.fixture()
+def results(tmp_path):
+    """A results folder with two committed (finished) runs copied in."""
+    for run in sorted(p for p in COMMITTED.iterdir() if (p / "metrics.parquet").exists())[:2]:
+        shutil.copytree(run, tmp_path / "runs" / run.name)
+    return tmp_path
+
+
+# --- reading the output ---------------------------------------------------------------------------------------
+
+
+def test_envs_in_a_pipe_keeps_every_name_and_parameter_whole_within_80_columns():
+    result = _invoke("envs")
+    assert result.exit_code == 0
+    lines = result.output.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    for spec in TASKS.values():
+        assert any(line.startswith(spec.name + " ") and spec.env_id in line for line in lines)
+        for name, value in spec.parameters().items():
+            assert any(f"{name}={value!r}" in line for line in lines), (name, value)
+
+
+def test_envs_json_is_machine_readable():
+    rows = json.loads(_invoke("envs", "--json").output)
+    assert [r["name"] for r in rows] == list(TASKS)
+    assert rows[0]["parameters"]["velocity"] == TASKS["dy-reaching"].parameters()["velocity"]
+
+
+def test_status_in_a_pipe_shows_whole_run_ids_and_task_names_within_80_columns(results):
+    result = _invoke("status", "--results", str(results))
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert max(len(line) for line in lines) <= 80, result.output
+    for folder in (results / "runs").iterdir():
+        config = json.loads((folder / "config.json").read_text())
+        assert any(folder.name in line and f" {config['task']} " in line and " done " in line for line in lines)
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_at_80_columns_shows_every_option_name_whole(command):
+    result = _invoke(command, "--help")
+    assert result.exit_code == 0
+    assert "…" not in result.output
+    assert max(len(line) for line in result.output.splitlines()) <= 80, result.output
+    from typer.main import get_command
+
+    click_command = get_command(app).commands[command]
+    for param in click_command.params:
+        for name in param.opts:
+            if name.startswith("--"):
+                assert re.search(rf"(^|\s|/){re.escape(name)}(\s|$|,)", result.output, re.M), name
+    for name in TASKS if command == "train" else ():
+        assert name in result.output  # "dy-snake", not "dy-\nsnake"
+
+
+# --- one name for the results folder --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", RESULTS_COMMANDS)
+def test_the_results_folder_is_results_everywhere_and_out_means_nothing(command):
+    text = _invoke(command, "--help").output
+    assert "--results" in text and "--out" not in text
+
+
+def test_render_names_its_gif_option_gif():
+    assert "--gif" in _invoke("render", "--help").output
+
+
+# --- smoke runs stay out of the reference results ------------------------------------------------------------
+
+
+def test_smoke_runs_go_to_results_smoke_unless_results_is_given(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "one.toml").write_text('tasks = ["dy-snake"]\nmethods = ["plain"]\n')
+    result = _invoke("run", "one.toml", "--smoke", "--jobs", "1")
+    assert result.exit_code == 0, result.output
+    assert list((tmp_path / "results-smoke" / "runs").glob("*/metrics.parquet"))
+    assert not (tmp_path / "results").exists()
+    status = _invoke("status", "one.toml", "--smoke")
+    assert "1 done" in status.output
+    assert "results-smoke" in _invoke("run", "fig3", "--smoke", "--dry-run").output
+
+
+# --- plot, report, render: input and output problems ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_plot_and_report_on_an_empty_or_mistyped_folder_fail_and_create_nothing(tmp_path, command):
+    for folder in (tmp_path / "resluts", tmp_path / "empty"):
+        if folder.name == "empty":
+            folder.mkdir()
+        result = _invoke(command, "--results", str(folder))
+        assert result.exit_code == 2, result.output
+        assert f"no stored runs under {folder / 'runs'}" in result.output
+        assert len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "resluts").exists() and list((tmp_path / "empty").iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_plot_and_report_when_the_results_path_is_a_file(tmp_path, command):
+    path = tmp_path / "results"
+    path.write_text("not a folder")
+    result = _invoke(command, "--results", str(path))
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_plot_and_report_on_read_only_output_are_one_line(results, command):
+    (results / "figures").write_text("a file where the figures folder goes")  # as unwritable as read-only
+    result = _invoke(command, "--results", str(results))
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith("error: cannot write the ") and len(result.output.splitlines()) == 1
+    assert "a file is in the way where a folder should be" in result.output
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_a_full_disk_is_one_line_and_leaves_the_old_files_whole(results, monkeypatch, command):
+    assert _invoke("report", "--results", str(results)).exit_code == 0
+    before = {p: p.read_bytes() for p in results.rglob("*") if p.suffix in (".png", ".md")}
+    import matplotlib.figure
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)
+    result = _invoke(command, "--results", str(results))
+    assert result.exit_code == 2, result.output
+    assert "No space left on device" in result.output and len(result.output.splitlines()) == 1
+    assert {p: p.read_bytes() for p in results.rglob("*") if p.suffix in (".png", ".md")} == before
+    assert not [p for p in results.rglob(".*.tmp")]
+
+
+def test_render_into_an_unwritable_gif_path_is_one_line(tmp_path):
+    from dherbench.baselines.methods import ALGOS
+    from dherbench.environments import make_env
+    from dherbench.experiment import store
+    from dherbench.experiment.config import RunConfig
+
+    model = ALGOS["dqn"].cls("MultiInputPolicy", make_env("dy-snake", width=8, height=8), learning_starts=10,
+                             buffer_size=100, policy_kwargs={"net_arch": [8]}, device="cpu", seed=0)
+    config = RunConfig("dy-snake", "plain", epochs=1, env_kwargs=(("height", 8), ("width", 8))).resolved()
+    folder = store.run_dir(tmp_path, config.run_id)
+    store.write_json(folder / "config.json", {"run_id": config.run_id, **config.to_dict()})
+    model.save(folder / "model.zip")
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = _invoke("render", config.run_id, "--results", str(tmp_path), "--episodes", "1",
+                     "--gif", str(blocker / "x.gif"))
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith("error: cannot write the GIF") and len(result.output.splitlines()) == 1
+
+
+def test_render_of_a_committed_run_says_the_policy_is_not_committed_and_how_to_get_it(results, monkeypatch):
+    run_id = sorted(p.name for p in (results / "runs").iterdir())[0]
+    result = _invoke("render", run_id, "--results", str(results))
+    assert result.exit_code == 2, result.output
+    assert "policy is not committed" in result.output and "train it again with the same id" in result.output
+    command = re.search(r"`(dherbench train [^`]*)`", result.output).group(1)
+
+    captured = {}
+
+    def fake_run_one(config, out, force=False, on_epoch=None):
+        captured["config"], captured["out"] = config, out
+        return {"run_id": "", "status": "done", "seconds": 0.0, "error": ""}
+
+    import dherbench.experiment.runner as runner
+    from dherbench.experiment.config import RunConfig
+
+    monkeypatch.setattr(runner, "run_one", fake_run_one)
+    trained = _invoke(*shlex.split(command)[1:])
+    assert trained.exit_code == 0, trained.output
+    assert RunConfig.from_dict(captured["config"]).run_id == run_id  # the same id
+    assert Path(captured["out"]) != results  # trained elsewhere: the committed metrics stay as they are
