@@ -172,6 +172,11 @@ def test_run_smoke_twice_then_status_all_done(tmp_path):
     first = runner.invoke(app, ["run", str(grid), "--smoke", "--jobs", "2", "--results", str(tmp_path / "r")])
     assert first.exit_code == 0, first.output
     assert "4 of 4 runs finished; 0 failed" in first.output
+    # not a terminal (as in a log or CI): a line per finished run, and the summary set apart
+    progress = [line for line in first.output.splitlines() if line.startswith("[")]
+    assert [line.split()[0] for line in progress] == ["[1/4]", "[2/4]", "[3/4]", "[4/4]"], first.output
+    assert all(" done " in line and "dy-" in line for line in progress)
+    assert "\n\nmini (smoke): 4 of 4 runs finished" in first.output
     second = runner.invoke(app, ["run", str(grid), "--smoke", "--results", str(tmp_path / "r")])
     assert "0 to run" in second.output
     status = runner.invoke(app, ["status", str(grid), "--smoke", "--results", str(tmp_path / "r")])
