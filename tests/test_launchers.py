@@ -78,7 +78,7 @@ def test_ray_address_check_is_bounded_for_a_silent_host(monkeypatch):
 
 
 def test_ray_address_of_something_that_is_not_a_ray_head_is_one_line(tmp_path):
-    """A port that accepts but is no Ray head: Ray's own exception becomes one line, exit 2."""
+    """A port that accepts but is no Ray head: Ray's own error, or its endless retries, become one line, exit 2."""
     import socket
     import subprocess
     import sys
@@ -92,5 +92,6 @@ def test_ray_address_of_something_that_is_not_a_ray_head_is_one_line(tmp_path):
                                  "--address", f"127.0.0.1:{port}", "--results", str(tmp_path)],
                                 capture_output=True, text=True, timeout=120)
     assert result.returncode == 2, result.stderr
-    assert result.stderr.startswith(f"error: --address 127.0.0.1:{port}: cannot join that Ray cluster")
+    assert result.stderr.startswith(f"error: --address 127.0.0.1:{port}: "), result.stderr
+    assert "cannot join that Ray cluster" in result.stderr or "no Ray head answered there within" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1

@@ -8,11 +8,14 @@ uses the machine fully.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
 import shutil
 import socket
+import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -26,7 +29,8 @@ from .runner import run_one
 LAUNCHERS = ("local", "ray", "slurm")
 POLL_S = 0.5  # how often the wait loops look for a stop signal and report progress
 STOP_GRACE_S = 10.0  # how long stopped workers get to unwind before SIGKILL
-RAY_CONNECT_TIMEOUT_S = 10.0  # a Ray head that does not answer within this is an error, not a hang
+RAY_CONNECT_TIMEOUT_S = 10.0  # a Ray head's port that does not accept within this is an error, not a hang
+RAY_JOIN_TIMEOUT_S = 20.0  # nor is a port that accepts but does not let ray.init finish within this
 
 
 def launch(configs: Sequence[RunConfig], out: str | Path, jobs: int, launcher: str = "local", force: bool = False,
@@ -111,6 +115,47 @@ def check_ray_address(address: str, timeout: float = RAY_CONNECT_TIMEOUT_S) -> N
                          f"tried for {timeout:g} s)") from None
 
 
+@contextlib.contextmanager
+def _stderr_silenced():
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
+def _join_ray(ray, address: str, timeout: float = RAY_JOIN_TIMEOUT_S) -> None:
+    """``ray.init(address)`` with a bound: Ray keeps retrying a port that accepts but never answers as a head.
+
+    It runs in a daemon thread; if it has not returned in ``timeout`` seconds the
+    command fails in one line and the process exits, leaving that thread behind.
+    """
+    outcome: list = []
+
+    def join() -> None:
+        try:
+            ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+            outcome.append(None)
+        except Exception as error:  # Ray's own reasons (authentication, versions, ...)
+            outcome.append(error)
+
+    thread = threading.Thread(target=join, name="ray-join", daemon=True)
+    with _stderr_silenced():  # Ray's C++ core logs its retries straight to fd 2; the outcome is said below
+        thread.start()
+        thread.join(timeout)
+    if not outcome:
+        raise ValueError(f"--address {address}: no Ray head answered there within {timeout:g} s")
+    if outcome[0] is not None:
+        error = outcome[0]
+        first = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        raise ValueError(f"--address {address}: cannot join that Ray cluster ({type(error).__name__}: {first[:300]})")
+
+
 def _ray(args, jobs, on_update, address) -> list[dict]:
     try:
         import ray
@@ -124,12 +169,7 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         # should not yield to everything else on the machine.
         os.environ.setdefault("RAY_worker_niceness", "0")
         if address:
-            try:
-                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
-            except Exception as error:  # Ray's own reasons (authentication, versions, ...), in one line
-                first = str(error).strip().splitlines()[0] if str(error).strip() else ""
-                raise ValueError(f"--address {address}: cannot join that Ray cluster "
-                                 f"({type(error).__name__}: {first[:300]})") from None
+            _join_ray(ray, address)
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
     try:
