@@ -35,7 +35,7 @@ def _root() -> None:
     """Reproduce DHER (Fang et al., ICLR 2019) on a current stack."""
 
 
-@app.command()
+@app.command(short_help="the four tasks, their parameters and defaults")
 def envs(as_json: bool = typer.Option(False, "--json", help="machine-readable output")) -> None:
     """List the four dynamic-goal tasks with their parameters and defaults."""
     rows = [{"name": spec.name, "gymnasium_id": spec.env_id, "paper_name": spec.paper_name,
@@ -76,7 +76,7 @@ def _parse_overrides(items: list[str] | None, what: str) -> tuple:
     return tuple(sorted(pairs))
 
 
-@app.command()
+@app.command(short_help="train one run (or resume it)")
 def train(
     task: str = typer.Option("dy-reaching", help=f"one of {', '.join(TASKS)}"),
     method: str = typer.Option("dher", help=f"one of {', '.join(METHODS)}"),
@@ -319,7 +319,7 @@ class _Progress:
                           markup=False, highlight=False)
 
 
-@app.command()
+@app.command(short_help="every missing or unfinished run of a grid")
 def run(
     grid: str = typer.Argument(..., help="a grid in sweeps/ (fig3, velocity, snake, herplus, full) or a .toml path"),
     seeds: int = typer.Option(None, help="seeds per cell (default: the grid's; 1 with --smoke)"),
@@ -338,7 +338,7 @@ def run(
              dry_run, force, address)
 
 
-@app.command()
+@app.command(short_help="a one-factor sweep built on the fly")
 def sweep(
     factor: str = typer.Argument(..., help="the factor to sweep: velocity"),
     task: str = typer.Option(None, help="default: dy-reaching"),
@@ -366,7 +366,7 @@ def sweep(
              dry_run, force, address)
 
 
-@app.command()
+@app.command(short_help="where each stored or planned run stands")
 def status(
     grid: str = typer.Argument(None, help="a grid name or path; default: every run stored under --results"),
     results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
@@ -442,7 +442,7 @@ def _fail_output(error: OSError, what: str) -> None:
     _fail(f"cannot write {what}{where}: {reason}")
 
 
-@app.command()
+@app.command(short_help="the paper's figures from stored metrics")
 def plot(
     figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 overview (default: all)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder (reads runs/, writes figures/)"),
@@ -471,7 +471,7 @@ def plot(
             console.print(f"  {line}", style="yellow", markup=False, highlight=False)
 
 
-@app.command()
+@app.command(short_help="REPORT.md: score tables and claim verdicts")
 def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder")) -> None:
     """Write <results>/REPORT.md: per figure a score table, and a verdict on each of the paper's claims."""
     from .analysis.report import write_report
@@ -488,7 +488,7 @@ def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="resu
     console.print(f"report: {written.path}", markup=False, highlight=False)
 
 
-@app.command()
+@app.command(short_help="a GIF of a finished run's policy")
 def render(
     run: str = typer.Argument(..., help="a run_id or a unique prefix of one (see `dherbench status`)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),

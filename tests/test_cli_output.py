@@ -77,6 +77,15 @@ def test_help_at_80_columns_shows_every_option_name_whole(command):
         assert name in result.output  # "dy-snake", not "dy-\nsnake"
 
 
+def test_top_level_help_lists_every_command_without_cutting_its_description():
+    result = _invoke("--help")
+    assert result.exit_code == 0
+    lines = result.output.splitlines()
+    for command in COMMANDS:
+        [line] = [line for line in lines if line.strip().startswith(command + " ")]
+        assert not line.rstrip().endswith("...") and len(line) <= 80, line
+
+
 # --- one name for the results folder --------------------------------------------------------------------------
 
 
