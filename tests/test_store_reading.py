@@ -79,7 +79,8 @@ def test_status_on_read_only_storage_opens_nothing_for_writing(results, monkeypa
     monkeypatch.setattr(os, "open", read_only_open)
     result = CliRunner().invoke(app, ["status", "--results", str(root)])
     assert result.exit_code == 0, result.output
-    assert good in result.output and "1 done" in result.output
+    assert "1 done" in result.output, result.output  # not "running" (a lock it could not open) nor a traceback
+    assert good in result.output
 
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o002, 0o664), (0o077, 0o600)])
