@@ -4,6 +4,11 @@ No scheduler of our own: each run is one ``runner.run_one`` call and the
 engine (concurrent.futures, Ray, submitit) does the placing. Every run trains
 with one torch thread (``train.build_run`` sets it), so one worker per core
 uses the machine fully.
+
+Every launcher stops on the first Ctrl-C or SIGTERM (``interrupt``): nothing
+more is scheduled, runs in flight are stopped (locally their workers unwind
+and exit; on Ray and Slurm their tasks are cancelled) and resume from their
+last finished epoch; ``Interrupted`` carries what had finished.
 """
 
 from __future__ import annotations
