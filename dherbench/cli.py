@@ -175,7 +175,7 @@ def _hours(seconds: float) -> str:
 def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: str, dry_run: bool, force: bool,
              address: str | None) -> None:
     """The body shared by `run` and `sweep`: plan, then launch what is missing."""
-    from .experiment.interrupt import Interrupted
+    from .experiment.interrupt import Interrupted, WorkerLost
     from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
     from .experiment.plan import check_writable, plan
 
@@ -210,7 +210,7 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
             results = launch(todo, out, jobs, launcher, force=force, ray_address=address, on_update=progress.update)
     except ValueError as error:
         _fail(str(error))
-    except Interrupted as stopped:
+    except (Interrupted, WorkerLost) as stopped:
         _say_grid_interrupted(name, todo, out, stopped)
     failed = [r for r in results if r["status"] in ("failed", "corrupt")]
     console.print()
@@ -222,7 +222,7 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
 
 
 def _say_grid_interrupted(name: str, todo, out: Path, stopped) -> None:
-    """One line: what finished, what resumes from a checkpoint, what never started; exit 130 / 143."""
+    """One line: what finished, what resumes from a checkpoint, what never started; exit 130 / 143 (1: a lost worker)."""
     import signal as signals
 
     from .experiment.plan import plan
@@ -231,10 +231,11 @@ def _say_grid_interrupted(name: str, todo, out: Path, stopped) -> None:
     done = counts.get("done", 0)
     resumable = counts.get("partial", 0)
     rest = len(todo) - done - resumable
+    cause = (f"stopped by {signals.Signals(stopped.signum).name}" if hasattr(stopped, "signum") else
+             "stopped: a worker process died (the OOM killer? see dmesg)")
     console.print()
-    typer.echo(f"{name}: stopped by {signals.Signals(stopped.signum).name}: {done} of {len(todo)} runs finished, "
-               f"{resumable} resumable from their last finished epoch, {rest} not started; "
-               f"the same command resumes", err=True)
+    typer.echo(f"{name}: {cause}: {done} of {len(todo)} runs finished, {resumable} resumable from their last "
+               f"finished epoch, {rest} not started; the same command resumes", err=True)
     raise typer.Exit(stopped.exit_code)
 
 

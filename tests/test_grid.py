@@ -206,7 +206,7 @@ def test_grid_file_with_a_wrong_type_names_file_key_and_allowed_values(stored_ru
     out, before = stored_run
     grid = tmp_path_factory.mktemp("grids") / "bad.toml"
     grid.write_text(f'tasks = ["dy-reaching"]\nmethods = ["her"]\n{line}\n')
-    result = CliRunner().invoke(app, ["run", str(grid), "--results", str(out)])
+    result = CliRunner().invoke(app, ["run", str(grid), "--dry-run", "--results", str(out)])
     assert result.exit_code == 2, result.output
     assert result.output.startswith(f"error: grid {grid}: ") and key in result.output and allowed in result.output
     assert len(result.output.strip().splitlines()) == 1

@@ -141,3 +141,14 @@ def test_ctrl_c_during_train_says_it_resumes_and_the_rerun_says_from_where(tmp_p
     finally:
         _stop_group(again)
     assert any(line.startswith("resuming from epoch ") and "already done" in line for line in lines), lines
+
+
+def test_a_worker_killed_under_a_run_stops_the_grid_in_one_line(tmp_path, grid_process):
+    proc = grid_process
+    worker = next(pid for pid in _group(proc.pid) if pid != proc.pid and "spawn_main" in
+                  Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace"))
+    os.kill(worker, signal.SIGKILL)  # as the OOM killer would
+    out, _ = proc.communicate(timeout=EXIT_WITHIN_S + 30)
+    assert proc.returncode == 1, out
+    assert "a worker process died" in out and "the same command resumes" in out and "Traceback" not in out, out
+    _wait_for(lambda: not _group(proc.pid), 10, "the other workers to exit")

@@ -29,6 +29,19 @@ class Interrupted(Exception):
         return 128 + self.signum  # the shell's convention: 130 for SIGINT, 143 for SIGTERM
 
 
+class WorkerLost(Exception):
+    """A worker died under a run (the OOM killer, a stray SIGKILL): the pool is broken, so the grid stops.
+
+    Runs in flight resume from their last finished epoch, like after Ctrl-C.
+    """
+
+    exit_code = 1
+
+    def __init__(self, results: list[dict]):
+        self.results = results
+        super().__init__("a worker process died")
+
+
 class StopFlag:
     """Which stop signal arrived first (None: none yet)."""
 

@@ -24,11 +24,12 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from . import workers
 from .config import RunConfig
-from .interrupt import sigint_ignored, stop_signals
+from .interrupt import WorkerLost, sigint_ignored, stop_signals
 from .runner import run_one
 
 LAUNCHERS = ("local", "ray", "slurm")
@@ -70,7 +71,10 @@ def _local(args, jobs, on_update) -> list[dict]:
             while pending and not stop:
                 done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
                 for future in done:
-                    results.append(future.result())
+                    try:
+                        results.append(future.result())
+                    except BrokenProcessPool:
+                        raise WorkerLost(results) from None
                 if on_update is not None:
                     on_update({"finished": results, "pending": len(pending)})
             stop.raise_if_set(results)
