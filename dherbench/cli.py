@@ -132,9 +132,9 @@ def train(
         try:
             with sigterm_as_interrupt():
                 result = run_one(config.to_dict(), str(out), force=force, on_epoch=report)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as interrupt:
             bar.stop()
-            _say_train_interrupted(config, out)
+            _say_train_interrupted(config, out, getattr(interrupt, "exit_code", 130))
     if result["status"] == "skipped":
         console.print("already finished; nothing to do (--force retrains it)")
     elif result["status"] != "done":
@@ -143,8 +143,8 @@ def train(
         raise typer.Exit(1)
 
 
-def _say_train_interrupted(config, out: Path) -> None:
-    """One line on what the interruption left, then exit 130 (the shell's code for Ctrl-C)."""
+def _say_train_interrupted(config, out: Path, code: int) -> None:
+    """One line on what the interruption left, then exit 130 (Ctrl-C) or 143 (SIGTERM), as a shell would."""
     from .experiment.inventory import safe_state
 
     state = safe_state(config, out)
@@ -154,7 +154,7 @@ def _say_train_interrupted(config, out: Path) -> None:
     else:
         typer.echo(f"interrupted: run {config.run_id} finished no epoch yet; the same command starts it again",
                    err=True)
-    raise typer.Exit(130)
+    raise typer.Exit(code)
 
 
 def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):

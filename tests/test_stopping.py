@@ -116,17 +116,18 @@ def test_workers_die_with_a_killed_owner(tmp_path, grid_process):
     _wait_for(lambda: not _group(proc.pid), 10, f"orphaned workers {workers} to exit")
 
 
-def test_ctrl_c_during_train_says_it_resumes_and_the_rerun_says_from_where(tmp_path):
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_ctrl_c_or_sigterm_during_train_says_it_resumes_and_the_rerun_says_from_where(tmp_path, signum, code):
     args = ("train", "--task", "dy-reaching", "--method", "her", "--epochs", "30", "--episodes-per-epoch", "4",
             "--test-episodes", "1", "--results", "r")
     proc = _start(tmp_path, *args)
     try:
         _wait_for(lambda: _first_checkpoint(tmp_path), 180, "the first checkpoint")
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, signum)
         out, _ = proc.communicate(timeout=30)
     finally:
         _stop_group(proc)
-    assert proc.returncode == 130, out
+    assert proc.returncode == code, out
     assert "is resumable" in out and "resumes it from epoch" in out and "Traceback" not in out, out
 
     again = _start(tmp_path, *args)

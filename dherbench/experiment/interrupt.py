@@ -92,8 +92,14 @@ def sigint_ignored():
         signal.signal(signal.SIGINT, previous)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, unwinding like Ctrl-C; exit status 143 rather than 130."""
+
+    exit_code = 128 + signal.SIGTERM
+
+
 def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
+    raise Terminated
 
 
 @contextlib.contextmanager
