@@ -334,6 +334,14 @@ def test_identical_curves_stay_distinguishable_and_bands_say_what_they_are(tmp_p
     assert any(label.startswith("DDPG+HER (n=2") and "range of the 2 seeds" in label for label in labels), labels
     assert any(label.startswith("DDPG (n=1") and "no band" in label for label in labels), labels
     assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 2  # none for n = 1
+
+    def marked(prefix):
+        [line] = [line for label, line in lines.items() if label.startswith(prefix)]
+        every = line.get_markevery()
+        offset, step = every if isinstance(every, tuple) else (0, every or 1)
+        return set(range(offset, len(line.get_xdata()), step))
+
+    assert marked("DHER (") and marked("DDPG+HER (") and not marked("DHER (") & marked("DDPG+HER (")
     ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
     assert ticks and all(float(t).is_integer() for t in ticks)
 

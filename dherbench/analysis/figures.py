@@ -293,7 +293,8 @@ def plot_curves(data: FigureData, path: Path) -> None:
         label = f"{m.legend} ({seeds}, {band_label(int(count.max()) if count.size else 0)})"
         color = METHOD_COLORS.get(m.method)
         linestyle, marker = METHOD_STYLES.get(m.method, ("-", "o"))
-        step = max(1, len(m.x) // MARKERS_PER_CURVE)
+        # markers at staggered points (each method its own offset), so curves on top of each other all show
+        step = max(len(drawn), len(m.x) // MARKERS_PER_CURVE) if len(m.x) >= len(drawn) else 1
         ax.plot(m.x, mean, color=color, label=label, lw=1.8, linestyle=linestyle, marker=marker, markersize=5,
                 markevery=(k % step, step), zorder=3 + k)
         if np.isfinite(low).any():
