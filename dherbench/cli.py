@@ -222,7 +222,7 @@ def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: st
 
 
 def _say_grid_interrupted(name: str, todo, out: Path, stopped) -> None:
-    """One line: what finished, what resumes from a checkpoint, what never started; exit 130 / 143 (1: a lost worker)."""
+    """One line: what finished, what resumes, what never started; exit 130 / 143 (1: a lost worker)."""
     import signal as signals
 
     from .experiment.plan import plan

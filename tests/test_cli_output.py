@@ -1,4 +1,4 @@
-"""The command line reads well at 80 columns and in a pipe, names its folder one way, and fails on output in one line."""
+"""The command line reads well at 80 columns and in a pipe, names its folder one way, fails on output in one line."""
 
 import errno
 import json

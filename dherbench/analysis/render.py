@@ -49,7 +49,8 @@ def find_run(results_dir: str | Path, run: str) -> Path:
     if exact:
         return exact[0]
     if not candidates:
-        raise ValueError(f"no run {run!r} under {runs}; list the run ids with `dherbench status --results {results_dir}`")
+        raise ValueError(f"no run {run!r} under {runs}; list the run ids with "
+                         f"`dherbench status --results {results_dir}`")
     if len(candidates) > 1:
         names = ", ".join(p.name for p in candidates[:8]) + (" ..." if len(candidates) > 8 else "")
         raise ValueError(f"run prefix {run!r} matches {len(candidates)} runs ({names}); give more characters")
