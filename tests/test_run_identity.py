@@ -1,6 +1,7 @@
 """A run's id is the hash of its effective configuration; config.json says how to compute it again."""
 
 import dataclasses
+import json
 import subprocess
 import sys
 
@@ -239,7 +240,7 @@ def test_analysis_commands_do_not_import_torch_or_sb3(command, tmp_path):
     results = tmp_path / "results"
     results.mkdir()
     code = ("import sys\nfrom dherbench.cli import app\n"
-            f"try:\n    app({[*command, '--results' if command[0] != 'status' else '--out', str(results)]!r})\n"
+            f"try:\n    app({[*command, '--results', str(results)]!r})\n"
             "except SystemExit:\n    pass\n"
             "print('LOADED', 'torch' in sys.modules, 'stable_baselines3' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
@@ -261,8 +262,43 @@ def test_observation_arrays_are_not_shared_between_effective_configs():
 ])
 def test_bad_values_are_one_line_errors_before_anything_is_written(args, message, tmp_path):
     argv = ["train", "--method", "her", *args, "--epochs", "1", "--episodes-per-epoch", "2", "--test-episodes", "1",
-            "--out", str(tmp_path)]
+            "--results", str(tmp_path)]
     result = CliRunner().invoke(app, argv)
     assert result.exit_code == 2, result.output
     assert message in result.output and len([ln for ln in result.output.splitlines() if ln.strip()]) == 1
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def test_a_stored_run_is_reproduced_from_its_folder_after_a_default_changed(monkeypatch, tmp_path):
+    config = RunConfig("dy-reaching", "dher", velocity=0.011, hyperparameters=(("batch_size", 128),),
+                       env_kwargs=(("start_jitter", 0.05),)).resolved()
+    saved = {"run_id": config.run_id, **config.to_dict(), "effective": canonical(config.effective())}
+    assert RunConfig.reproducing(saved).run_id == config.run_id
+    ddpg = methods.ALGOS["ddpg"]  # a default changes later: the request alone would now be another run
+    monkeypatch.setitem(methods.ALGOS, "ddpg", dataclasses.replace(ddpg, hyperparameters={**ddpg.hyperparameters,
+                                                                                          "tau": 0.01}))
+    assert RunConfig.from_dict(saved).run_id != saved["run_id"]
+    again = RunConfig.reproducing(saved)
+    assert again.run_id == saved["run_id"] and dict(again.hyperparameters)["tau"] == 0.05
+    from dherbench.experiment.recipe import train_command
+
+    assert "--hp tau=0.05" in train_command(saved, tmp_path)
+    # a setting today's code no longer has cannot be reproduced, and says which
+    broken = json.loads(json.dumps(saved))
+    broken["effective"]["replay"]["options"]["retired_option"] = 1
+    with pytest.raises(ValueError, match="cannot express replay.retired_option"):
+        RunConfig.reproducing(broken)
+
+
+def test_only_the_store_spells_the_run_folder_layout():
+    """File names of a run folder live in experiment/store.py; everyone else asks it."""
+    from pathlib import Path
+
+    package = Path(store.__file__).resolve().parents[1]
+    names = [store.CONFIG, store.METRICS, store.CHECKPOINT, store.MODEL, store.NORMALIZER, store.FAILED, store.LOCK]
+    for path in package.rglob("*.py"):
+        if path == Path(store.__file__).resolve():
+            continue
+        code = "\n".join(line for line in path.read_text().splitlines() if not line.lstrip().startswith("#"))
+        for name in names:
+            assert f'"{name}"' not in code and f"'{name}'" not in code, f"{path.relative_to(package)} spells {name}"

@@ -95,7 +95,7 @@ def test_the_command_line_reports_a_seam_error_in_one_line(tmp_path):
             "del HerReplayBuffer._sample_goals\n"  # as if a release renamed it
             "stable_baselines3.__version__ = '2.99.0'\n"
             "from dherbench.cli import main\n"
-            f"sys.argv = ['dherbench', 'train', '--epochs', '1', '--out', {str(tmp_path)!r}]\n"
+            f"sys.argv = ['dherbench', 'train', '--epochs', '1', '--results', {str(tmp_path)!r}]\n"
             "main()\n")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 2, result.stderr

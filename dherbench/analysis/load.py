@@ -10,7 +10,9 @@ a run folder without metrics yet is simply absent.
 one schedule: runs that differ in epochs, episodes per epoch, test episodes,
 algorithm, hyperparameters or task parameters are different experiments and
 are never averaged together. The schedule that covers the most (method, seed)
-cells wins (ties: the longer one); the others are reported as ignored.
+cells wins (ties: the longer one), except that a smoke schedule (``--smoke``:
+the algorithm's tiny one) never wins over a reference one; the others are
+reported as ignored.
 """
 
 from __future__ import annotations
@@ -24,11 +26,11 @@ import numpy as np
 import pandas as pd
 
 from ..environments import get_task
+from ..experiment import store
 
-FAILED = "failed.json"
 REQUIRED = ("task", "method", "velocity", "seed", "epoch", "test_success_rate")
 CONFIG_COLUMNS = ("run_id", "algo", "epochs_planned", "episodes_per_epoch", "test_episodes", "hyperparameters",
-                  "env_kwargs", "schedule", "epochs_done", "complete", "failed")
+                  "env_kwargs", "schedule", "smoke", "epochs_done", "complete", "failed")
 METRIC_COLUMNS = ("task", "method", "velocity", "seed", "epoch", "episodes", "env_steps", "test_success_rate",
                   "test_final_success_rate", "test_final_distance", "train_success_rate")
 
@@ -58,11 +60,25 @@ def _schedule_key(config: dict) -> str:
     return json.dumps(shared, sort_keys=True, default=str)
 
 
+def is_smoke(config: dict) -> bool:
+    """A run of the algorithm's ``--smoke`` schedule (epochs may have been overridden; the rest tells)."""
+    from ..baselines.methods import ALGOS
+
+    algo = ALGOS.get(str(config.get("algo")))
+    if algo is None:
+        return False
+    smoke = algo.smoke
+    hyper = config.get("hyperparameters") or {}
+    return (config.get("episodes_per_epoch") == smoke.get("episodes_per_epoch")
+            and config.get("test_episodes") == smoke.get("test_episodes")
+            and all(hyper.get(k) == v for k, v in smoke.get("hyperparameters", {}).items()))
+
+
 def _read_run(folder: Path) -> pd.DataFrame:
-    config = json.loads((folder / "config.json").read_text())
+    config = json.loads((folder / store.CONFIG).read_text())
     if not isinstance(config, dict):
         raise ValueError("config.json is not an object")
-    metrics = pd.read_parquet(folder / "metrics.parquet")
+    metrics = pd.read_parquet(folder / store.METRICS)
     missing = [c for c in REQUIRED if c not in metrics.columns]
     if missing:
         raise ValueError(f"metrics.parquet lacks columns {missing}")
@@ -80,9 +96,10 @@ def _read_run(folder: Path) -> pd.DataFrame:
     metrics["hyperparameters"] = json.dumps(config.get("hyperparameters", {}), sort_keys=True, default=str)
     metrics["env_kwargs"] = json.dumps(config.get("env_kwargs", {}), sort_keys=True, default=str)
     metrics["schedule"] = _schedule_key(config)
+    metrics["smoke"] = is_smoke(config)
     metrics["epochs_done"] = len(metrics)
     metrics["complete"] = len(metrics) >= epochs
-    metrics["failed"] = (folder / FAILED).exists()
+    metrics["failed"] = (folder / store.FAILED).exists()
     metrics["velocity"] = metrics["velocity"].astype(float)
     metrics["seed"] = metrics["seed"].astype(int)
     metrics["epoch"] = metrics["epoch"].astype(int)
@@ -97,10 +114,10 @@ def load(results_dir: str | Path) -> pd.DataFrame:
     there), ``schedule`` (a key for "same experiment"). Unreadable runs are
     listed as "path: reason" in ``frame.attrs["skipped"]``; nothing is modified.
     """
-    runs = Path(results_dir) / "runs"
+    runs = Path(results_dir) / store.RUNS
     frames, skipped = [], []
     for folder in sorted(p for p in runs.glob("*") if p.is_dir()) if runs.is_dir() else []:
-        if not (folder / "metrics.parquet").exists():
+        if not (folder / store.METRICS).exists():
             continue  # not started, or no epoch finished yet
         try:
             frame = _read_run(folder)
@@ -163,11 +180,12 @@ def select(frame: pd.DataFrame, task: str, velocity: float | None, methods) -> S
     for key, group in runs.groupby("schedule"):
         cells = len(group.drop_duplicates(["method", "seed"]))
         planned = float(group["epochs_planned"].max()) * float(group["episodes_per_epoch"].fillna(1).max())
-        scores.append((cells, planned, key))
+        reference = not bool(group["smoke"].any())
+        scores.append((reference, cells, planned, key))
     scores.sort(reverse=True)
-    chosen = scores[0][2]
-    ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)})"
-               for _, _, key in scores[1:]]
+    chosen = scores[0][-1]
+    ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)}"
+               f"{'' if reference else ', smoke'})" for reference, _, _, key in scores[1:]]
     return Selection(rows[rows["schedule"] == chosen], chosen, ignored)
 
 

@@ -40,17 +40,38 @@ class RenderResult:
 
 def find_run(results_dir: str | Path, run: str) -> Path:
     """A run folder by run_id or unique prefix; ValueError with a one-line hint otherwise."""
-    runs = Path(results_dir) / "runs"
+    runs = Path(results_dir) / store.RUNS
     candidates = sorted(p for p in runs.glob(f"{run}*") if p.is_dir()) if run and runs.is_dir() else []
     exact = [p for p in candidates if p.name == run]
     if exact:
         return exact[0]
     if not candidates:
-        raise ValueError(f"no run {run!r} under {runs}; list the run ids with `dherbench status --out {results_dir}`")
+        raise ValueError(f"no run {run!r} under {runs}; list the run ids with "
+                         f"`dherbench status --results {results_dir}`")
     if len(candidates) > 1:
         names = ", ".join(p.name for p in candidates[:8]) + (" ..." if len(candidates) > 8 else "")
         raise ValueError(f"run prefix {run!r} matches {len(candidates)} runs ({names}); give more characters")
     return candidates[0]
+
+
+def _no_policy(folder: Path, config: dict, results_dir) -> str:
+    """Why a run has no model.zip, and the command that gets it one."""
+    from ..experiment.config import StoredRun
+    from ..experiment.inventory import safe_state
+    from ..experiment.recipe import train_command
+
+    try:
+        state = safe_state(StoredRun.from_stored(config, folder.name), results_dir)
+        train_command(config, results_dir)
+    except Exception as error:  # a config.json we cannot rebuild: say what we can
+        return f"run {folder.name} has no model.zip and its config.json cannot be read back ({error})"
+    if state.state != "done":
+        return (f"run {folder.name} is {state.state} ({state.epochs_done} of {state.epochs} epochs): its policy is "
+                f"saved when it finishes; finish it with `{train_command(config, results_dir)}`")
+    elsewhere = Path(str(results_dir).rstrip("/") + "-policies")
+    return (f"run {folder.name}'s policy is not committed (only its metrics are); train it again with the same id "
+            f"(same metrics, and this time the policy is kept): `{train_command(config, elsewhere)}`, then "
+            f"`dherbench render {folder.name} --results {elsewhere}`")
 
 
 def _load_policy(folder: Path, env):
@@ -67,9 +88,9 @@ def _load_policy(folder: Path, env):
     from ..baselines.methods import get_algo
     from ..environments import get_task
 
-    config = json.loads((folder / "config.json").read_text())
+    config = json.loads((folder / store.CONFIG).read_text())
     get_algo(config.get("algo") or get_task(config.get("task", "")).default_algo)  # a known algorithm
-    data, params, _ = load_from_zip_file(folder / "model.zip", device="cpu", print_system_info=False)
+    data, params, _ = load_from_zip_file(folder / store.MODEL, device="cpu", print_system_info=False)
     if not data or "policy" not in (params or {}):
         raise ValueError(f"run {folder.name}: model.zip holds no policy")
     policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0,
@@ -77,8 +98,8 @@ def _load_policy(folder: Path, env):
     policy.load_state_dict(params["policy"])
     policy.set_training_mode(False)
     normalizer = None
-    if (folder / "normalizer.pkl").exists():
-        normalizer = VecNormalize.load(str(folder / "normalizer.pkl"), DummyVecEnv([lambda: env]))
+    if (folder / store.NORMALIZER).exists():
+        normalizer = VecNormalize.load(str(folder / store.NORMALIZER), DummyVecEnv([lambda: env]))
         normalizer.training = False
         normalizer.norm_reward = False
     return config, policy, normalizer
@@ -142,12 +163,11 @@ def render_run(results_dir: str | Path, run: str, episodes: int = 3, out: str | 
     if episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes}")
     folder = find_run(results_dir, run)
-    config = json.loads((folder / "config.json").read_text()) if (folder / "config.json").exists() else None
+    config = json.loads((folder / store.CONFIG).read_text()) if (folder / store.CONFIG).exists() else None
     if config is None:
         raise ValueError(f"run {folder.name} has no config.json")
-    if not (folder / "model.zip").exists():
-        raise ValueError(f"run {folder.name} has no model.zip: only finished runs keep their policy "
-                         f"(see `dherbench status --out {results_dir}`)")
+    if not (folder / store.MODEL).exists():
+        raise ValueError(_no_policy(folder, config, results_dir))
     env = _make_env(config, size)
     try:
         config, policy, normalizer = _load_policy(folder, env)

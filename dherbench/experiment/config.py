@@ -128,6 +128,35 @@ class RunConfig:
                          "test_episodes": self.test_episodes, "horizon": horizon},
         }
 
+    @classmethod
+    def reproducing(cls, saved: dict) -> RunConfig:
+        """The request that computes a stored run's effective configuration again under today's code.
+
+        ``saved`` is a config.json's contents. Every stored value that differs from
+        today's default becomes an override; the result is checked to hash to the
+        stored id. ``ValueError`` (naming the settings) where today's code cannot
+        express the stored configuration, e.g. a setting it no longer has.
+        """
+        effective = saved["effective"]
+        names = {f for f in cls.__dataclass_fields__} - {"hyperparameters", "env_kwargs"}
+        base = cls.from_dict({k: v for k, v in saved.items() if k in names}).resolved()
+        today = canonical(base.effective())
+        sections = (("algorithm", "arguments", ""), ("replay", "options", "replay."), ("task", "parameters", None))
+        hyper, env, unknown = {}, {}, []
+        for section, key, prefix in sections:
+            stored, current = effective[section][key], today[section][key]
+            unknown += [f"{section}.{k}" for k in set(stored) ^ set(current)]
+            for k, v in stored.items():
+                if k in current and v != current[k] and not (section == "task" and k in RUN_LEVEL_TASK_PARAMETERS):
+                    (env if prefix is None else hyper)[k if prefix is None else prefix + k] = v
+        if unknown:
+            raise ValueError(f"today's code cannot express {', '.join(sorted(unknown))} of run {saved.get('run_id')}")
+        request = replace(base, hyperparameters=tuple(sorted(hyper.items())), env_kwargs=tuple(sorted(env.items())))
+        if request.run_id != config_hash(effective):
+            raise ValueError(f"today's code computes run {saved.get('run_id')} differently (its id would be "
+                             f"{request.run_id})")
+        return request.resolved()
+
     def classes(self) -> dict:
         """Python names of the classes this run is built from (recorded with the provenance, not hashed)."""
         from ..baselines.methods import ALGOS, METHODS, REPLAYS

@@ -13,8 +13,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from . import store
 from .config import RunConfig
-from .runner import RunState, run_state
+from .inventory import safe_state
+from .runner import RunState
 
 # Seconds per training episode (test episodes and checkpoints included), measured on the
 # development machine with 2 runs sharing its 2 cores: DDPG on Dy-Reaching 0.65..1.1 s
@@ -26,7 +28,7 @@ FALLBACK_S_PER_EPISODE = {"ddpg": 0.9, "td3": 0.9, "sac": 0.9, "dqn": 0.15}
 def measured_speed(out: str | Path) -> dict[tuple[str, str], float]:
     """(task, algo) -> seconds per training episode over every stored epoch."""
     totals: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0])
-    for metrics in Path(out, "runs").glob("*/metrics.parquet"):
+    for metrics in Path(out, store.RUNS).glob(f"*/{store.METRICS}"):
         try:
             frame = pd.read_parquet(metrics, columns=["task", "algo", "wall_s", "episodes"])
         except Exception:
@@ -43,7 +45,7 @@ def measured_speed(out: str | Path) -> dict[tuple[str, str], float]:
 def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, float]:
     """(state of each run, count per state, CPU seconds left)."""
     speed = measured_speed(out)
-    states = [run_state(c, out) for c in configs]
+    states = [safe_state(c, out) for c in configs]
     left = 0.0
     for config, state in zip(configs, states):
         if state.state == "done":
@@ -57,11 +59,11 @@ def check_writable(out: str | Path) -> None:
     """A one-line error now rather than a traceback in every worker later."""
     path = Path(out)
     try:
-        (path / "runs").mkdir(parents=True, exist_ok=True)
-        probe = path / "runs" / ".write-probe"
+        (path / store.RUNS).mkdir(parents=True, exist_ok=True)
+        probe = path / store.RUNS / ".write-probe"
         probe.write_text("")
         probe.unlink()
     except OSError as error:
-        raise ValueError(f"--out {out}: not writable ({error.strerror or error})") from None
+        raise ValueError(f"--results {out}: not writable ({error.strerror or error})") from None
 
 

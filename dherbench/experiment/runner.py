@@ -17,7 +17,7 @@ from pathlib import Path
 
 from filelock import FileLock, Timeout
 
-from . import store
+from . import locks, store
 from .config import RunConfig, StoredRun
 from .store import CHECKPOINT, FAILED, LOCK, METRICS, POLICY_FILES
 
@@ -38,15 +38,7 @@ def _lock(folder: Path) -> FileLock:
 
 
 def _is_locked(folder: Path) -> bool:
-    if not (folder / LOCK).exists():
-        return False
-    lock = FileLock(str(folder / LOCK), timeout=0)
-    try:
-        lock.acquire()
-    except Timeout:
-        return True
-    lock.release()
-    return False
+    return locks.is_held(folder / LOCK)  # read-only: status works on read-only storage
 
 
 def run_state(config: RunConfig | StoredRun, out: str | Path) -> RunState:

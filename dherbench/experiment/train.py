@@ -196,6 +196,7 @@ def train_epoch(run: Run, epoch: int) -> dict:
         **test,
         **losses,
         "q_mean": q_mean(run),
+        **store.METRIC_DEFAULTS,  # every row has every buffer's columns (0 where this buffer reports none)
         **model.replay_buffer.epoch_metrics(),
         "train_s": collect_and_update_s,
         "wall_s": time.perf_counter() - start,
