@@ -36,7 +36,7 @@ def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, epi
         "critic_loss": 0.0, "actor_loss": 0.0, "q_mean": -1.0, "dher_matches": 0, "dher_matches_found": 0,
         "dher_assembled_fraction": 0.0, "train_s": 1.0, "wall_s": 1.0, "n_envs": 2, "checkpoint_s": 0.0,
     } for e, s in enumerate(curve)]
-    store.write_metrics(folder / "metrics.parquet", rows)
+    store.write_metrics(folder / store.METRICS, rows)
     return config.run_id
 
 
@@ -96,10 +96,10 @@ def test_load_joins_config_and_skips_unreadable_files_without_touching_them(tmp_
     partial = write_run(tmp_path, "dy-reaching", "her", 0, [0.0, 0.1], epochs=3)
     bad = tmp_path / "runs" / "deadbeef0000"
     bad.mkdir()
-    (bad / "config.json").write_text("{}")
-    (bad / "metrics.parquet").write_bytes(b"PAR1 truncated")
+    (bad / store.CONFIG).write_text("{}")
+    (bad / store.METRICS).write_bytes(b"PAR1 truncated")
     (tmp_path / "runs" / "notstarted00").mkdir()
-    (tmp_path / "runs" / "notstarted00" / "config.json").write_text("{}")
+    (tmp_path / "runs" / "notstarted00" / store.CONFIG).write_text("{}")
     before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
 
     frame = load(tmp_path)
@@ -224,9 +224,9 @@ def _fake_finished_run(root, task, model, normalizer=None, **env_kwargs):
     config = RunConfig(task, "plain", epochs=1, env_kwargs=tuple(sorted(env_kwargs.items()))).resolved()
     folder = store.run_dir(root, config.run_id)
     store.write_json(folder / store.CONFIG, stored_config(config.resolved(), config.resolved().effective()))
-    model.save(folder / "model.zip")
+    model.save(folder / store.MODEL)
     if normalizer is not None:
-        normalizer.save(str(folder / "normalizer.pkl"))
+        normalizer.save(str(folder / store.NORMALIZER))
     return config.run_id
 
 

@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dherbench.cli import app
+from dherbench.experiment import store
 from dherbench.experiment.train import stored_config
 from dherbench.environments import TASKS
 
@@ -26,7 +27,7 @@ def _invoke(*args, **kwargs):
 @pytest.fixture()
 def results(tmp_path):
     """A results folder with two committed (finished) runs copied in."""
-    for run in sorted(p for p in COMMITTED.iterdir() if (p / "metrics.parquet").exists())[:2]:
+    for run in sorted(p for p in COMMITTED.iterdir() if (p / store.METRICS).exists())[:2]:
         shutil.copytree(run, tmp_path / "runs" / run.name)
     return tmp_path
 
@@ -57,7 +58,7 @@ def test_status_in_a_pipe_shows_whole_run_ids_and_task_names_within_80_columns(r
     lines = result.output.splitlines()
     assert max(len(line) for line in lines) <= 80, result.output
     for folder in (results / "runs").iterdir():
-        config = json.loads((folder / "config.json").read_text())
+        config = json.loads((folder / store.CONFIG).read_text())
         assert any(folder.name in line and f" {config['task']} " in line and " done " in line for line in lines)
 
 
@@ -175,7 +176,7 @@ def test_render_into_an_unwritable_gif_path_is_one_line(tmp_path):
     config = RunConfig("dy-snake", "plain", epochs=1, env_kwargs=(("height", 8), ("width", 8))).resolved()
     folder = store.run_dir(tmp_path, config.run_id)
     store.write_json(folder / store.CONFIG, stored_config(config.resolved(), config.resolved().effective()))
-    model.save(folder / "model.zip")
+    model.save(folder / store.MODEL)
     blocker = tmp_path / "file"
     blocker.write_text("")
     result = _invoke("render", config.run_id, "--results", str(tmp_path), "--episodes", "1",

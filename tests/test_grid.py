@@ -15,6 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dherbench.cli import app
+from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
 from dherbench.experiment.grid import available_grids, expand, load_grid
 from dherbench.experiment.launchers import launch
@@ -29,7 +30,7 @@ def tiny(method="her", seed=0, epochs=3, **kwargs):
 
 
 def _metrics(out, config):
-    return pd.read_parquet(Path(out) / "runs" / config.run_id / "metrics.parquet")
+    return pd.read_parquet(Path(out) / "runs" / config.run_id / store.METRICS)
 
 
 def _digest(folder: Path) -> dict:
@@ -72,7 +73,7 @@ def test_sigkill_mid_epoch_then_resume_equals_uninterrupted(tmp_path):
         run_one({config.to_dict()!r}, {str(out)!r})
     """)
     child = subprocess.Popen([sys.executable, "-c", script])
-    metrics = out / "runs" / config.run_id / "metrics.parquet"
+    metrics = out / "runs" / config.run_id / store.METRICS
     deadline = time.time() + 300
     while not metrics.exists() and time.time() < deadline and child.poll() is None:
         time.sleep(0.05)
@@ -84,7 +85,7 @@ def test_sigkill_mid_epoch_then_resume_equals_uninterrupted(tmp_path):
     assert run_one(config.to_dict(), str(out))["status"] == "done"
     resumed = _metrics(out, config)
     pd.testing.assert_frame_equal(resumed.drop(columns=TIMING), clean.drop(columns=TIMING))
-    assert not (out / "runs" / config.run_id / "checkpoint.pkl").exists()
+    assert not (out / "runs" / config.run_id / store.CHECKPOINT).exists()
 
 
 def test_a_failing_run_is_recorded_and_the_grid_goes_on(tmp_path):
@@ -93,7 +94,7 @@ def test_a_failing_run_is_recorded_and_the_grid_goes_on(tmp_path):
     results = launch([bad, good], tmp_path, jobs=2)
     status = {r["run_id"]: r["status"] for r in results}
     assert status == {bad.run_id: "failed", good.run_id: "done"}
-    failed = json.loads((tmp_path / "runs" / bad.run_id / "failed.json").read_text())
+    failed = json.loads((tmp_path / "runs" / bad.run_id / store.FAILED).read_text())
     assert "fortnight" in failed["traceback"]
     assert run_state(bad, tmp_path).state == "failed"
     # running again skips the finished run and retries the failed one
@@ -118,10 +119,10 @@ def test_corrupt_metrics_are_reported_by_name_and_left_in_place(tmp_path):
     config = tiny("plain", epochs=1)
     folder = tmp_path / "runs" / config.run_id
     folder.mkdir(parents=True)
-    (folder / "metrics.parquet").write_bytes(b"PAR1 this is not a parquet file")
+    (folder / store.METRICS).write_bytes(b"PAR1 this is not a parquet file")
     before = _digest(folder)
     state = run_state(config, tmp_path)
-    assert state.state == "corrupt" and str(folder / "metrics.parquet") in state.detail
+    assert state.state == "corrupt" and str(folder / store.METRICS) in state.detail
     assert run_one(config.to_dict(), str(tmp_path))["status"] == "corrupt"
     assert _digest(folder) == before
 

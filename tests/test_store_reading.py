@@ -23,7 +23,7 @@ COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
 @pytest.fixture()
 def results(tmp_path):
     """A results folder with one committed (finished) run copied in."""
-    run = sorted(p for p in COMMITTED.iterdir() if (p / "metrics.parquet").exists())[0]
+    run = sorted(p for p in COMMITTED.iterdir() if (p / store.METRICS).exists())[0]
     shutil.copytree(run, tmp_path / "runs" / run.name)
     return tmp_path, run.name
 
@@ -42,7 +42,7 @@ def test_status_names_each_unreadable_folder_and_lists_the_rest(results):
     root, good = results
     for name, text in BAD_CONFIGS.items():
         (root / "runs" / name).mkdir()
-        (root / "runs" / name / "config.json").write_text(text)
+        (root / "runs" / name / store.CONFIG).write_text(text)
     result = CliRunner().invoke(app, ["status", "--results", str(root)])
     assert result.exit_code == 0, result.output
     assert "Traceback" not in result.output
@@ -59,7 +59,7 @@ def test_status_survives_an_unreadable_failed_json(results):
     config = RunConfig("dy-reaching", "her", epochs=3).resolved()
     folder = store.run_dir(root, config.run_id)
     store.write_json(folder / store.CONFIG, stored_config(config.resolved(), config.resolved().effective()))
-    (folder / "failed.json").write_text("{truncated")
+    (folder / store.FAILED).write_text("{truncated")
     result = CliRunner().invoke(app, ["status", "--results", str(root)])
     assert result.exit_code == 0 and "Traceback" not in result.output, result.output
     assert f"{config.run_id} corrupt: unreadable run folder" in result.output
@@ -88,12 +88,12 @@ def test_status_on_read_only_storage_opens_nothing_for_writing(results, monkeypa
 def test_stored_files_follow_the_umask(tmp_path, umask, mode):
     old = os.umask(umask)
     try:
-        store.write_json(tmp_path / "config.json", {"a": 1})
-        store.write_metrics(tmp_path / "metrics.parquet", [{"epoch": 0, "wall_s": 1.0}])
+        store.write_json(tmp_path / store.CONFIG, {"a": 1})
+        store.write_metrics(tmp_path / store.METRICS, [{"epoch": 0, "wall_s": 1.0}])
     finally:
         os.umask(old)
-    assert stat.S_IMODE((tmp_path / "config.json").stat().st_mode) == mode
-    assert stat.S_IMODE((tmp_path / "metrics.parquet").stat().st_mode) == mode
+    assert stat.S_IMODE((tmp_path / store.CONFIG).stat().st_mode) == mode
+    assert stat.S_IMODE((tmp_path / store.METRICS).stat().st_mode) == mode
 
 
 def test_training_leaves_no_sb3_folder_in_the_temporary_directory(tmp_path, monkeypatch):

@@ -11,6 +11,7 @@ from dherbench.baselines.methods import METHODS
 from dherbench.cli import app
 from dherbench.environments import TASKS
 from dherbench.experiment.config import RunConfig
+from dherbench.experiment import store
 from dherbench.experiment.train import train
 
 COLUMNS = [
@@ -32,10 +33,10 @@ def _tiny(task, method, seed=0, epochs=1):
 def test_every_method_runs_on_every_task(task, method, tmp_path):
     config = _tiny(task, method)
     rows = train(config, out=tmp_path)
-    frame = pd.read_parquet(tmp_path / "runs" / config.run_id / "metrics.parquet")
+    frame = pd.read_parquet(tmp_path / "runs" / config.run_id / store.METRICS)
     assert list(frame["epoch"]) == [0] and set(COLUMNS) <= set(frame.columns)
     assert rows[0]["updates"] > 0 and frame["env_steps"].iloc[0] > 0
-    saved = json.loads((tmp_path / "runs" / config.run_id / "config.json").read_text())
+    saved = json.loads((tmp_path / "runs" / config.run_id / store.CONFIG).read_text())
     assert saved["run_id"] == config.run_id and saved["algo"] == ("dqn" if task == "dy-snake" else "ddpg")
 
 
