@@ -10,6 +10,12 @@ from stock SB3 is changed; everything else is SB3's own code path:
   the same float operations as a plain write-up through SB3's policy calls with
   torch's Adam (``tests/oracles.py``), bit for bit (``tests/test_exactness.py``),
   with less work around them (``train``, ``FlatAdam``).
+  ``next_goal`` picks the goal the critic's target gives the next state:
+  ``"next"`` (default; the paper stores (s_t|g_t, a_t, r_t, s_{t+1}|g_{t+1}),
+  Algorithm 1) or ``"current"`` (the companion code's DDPG evaluates o_{t+1}
+  with g_t). With ``"next"`` the update is bit for bit what it was before.
+  The DDPG family also updates a Baselines HER normaliser per stored episode
+  batch (``normalizer.EpisodeBatchNormalizer``; nothing without one).
 - ``CompanionDQN``: the exploration schedule runs over the run's planned total
   steps, not over one ``learn`` call, so training in epochs (one ``learn`` per
   epoch, as the train loop does) keeps the companion code's schedule.
@@ -28,6 +34,9 @@ from stable_baselines3.common.utils import polyak_update
 
 from ..seam import sb3
 from .flat_adam import FlatAdam
+from .normalizer import EpisodeBatchNormalizer
+
+NEXT_GOALS = ("next", "current")
 
 
 class ModeCachedMultiInputPolicy(MultiInputPolicy):
@@ -87,10 +96,14 @@ class CompanionDDPG(DDPG):
 
     policy_aliases = {**DDPG.policy_aliases, "MultiInputPolicy": ModeCachedMultiInputPolicy}
 
-    def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True, **kwargs):
+    def __init__(self, *args, random_eps: float = 0.3, action_l2: float = 1.0, clip_return: bool = True,
+                 next_goal: str = "next", **kwargs):
         self.random_eps = float(random_eps)
         self.action_l2 = float(action_l2)
         self.clip_return = bool(clip_return)
+        if next_goal not in NEXT_GOALS:
+            raise ValueError(f"unknown next_goal {next_goal!r}; choose one of {', '.join(NEXT_GOALS)}")
+        self.next_goal = next_goal
         super().__init__(*args, **kwargs)
 
     def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
@@ -156,11 +169,14 @@ class CompanionDDPG(DDPG):
             features = actor.extract_features(data.observations, actor.features_extractor)
             critic_features = features if shared else critic.extract_features(data.observations,
                                                                                 critic.features_extractor)
+            next_observations = data.next_observations
+            if self.next_goal == "current":  # the companion code's target: o_{t+1} with g_t
+                next_observations = {**next_observations, "desired_goal": data.observations["desired_goal"]}
             with th.no_grad():
-                next_features = actor_target.extract_features(data.next_observations, actor_target.features_extractor)
+                next_features = actor_target.extract_features(next_observations, actor_target.features_extractor)
                 next_actions = actor_target.mu(next_features)
                 if not shared:
-                    next_features = critic_target.extract_features(data.next_observations,
+                    next_features = critic_target.extract_features(next_observations,
                                                                    critic_target.features_extractor)
                 next_q = q_target(th.cat([next_features, next_actions], dim=1))
                 target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
@@ -230,15 +246,15 @@ class RecordsTrainStats:
         return {name: float(np.mean(v)) if v else float("nan") for name, v in stats.items()}
 
 
-class StatsTD3(RecordsTrainStats, TD3):
+class StatsTD3(RecordsTrainStats, EpisodeBatchNormalizer, TD3):
     pass
 
 
-class StatsSAC(RecordsTrainStats, SAC):
+class StatsSAC(RecordsTrainStats, EpisodeBatchNormalizer, SAC):
     pass
 
 
-class StatsCompanionDDPG(RecordsTrainStats, CompanionDDPG):
+class StatsCompanionDDPG(RecordsTrainStats, EpisodeBatchNormalizer, CompanionDDPG):
     pass
 
 

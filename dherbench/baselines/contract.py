@@ -11,6 +11,9 @@ as keyword arguments with defaults so that a plain SB3 user can leave them out:
 
 After each epoch the train loop calls ``epoch_metrics()`` and stores what it
 returns in that epoch's metrics row (``experiment.store`` declares the columns).
+``normalizer_sample(rows, envs)`` gives the raw observations (goals relabelled
+by the buffer's own strategy) that Baselines HER's normaliser learns from
+(``normalizer``).
 """
 
 from __future__ import annotations
@@ -31,6 +34,10 @@ class TaskFacts:
     def epoch_metrics(self) -> dict[str, float]:
         """Metrics of this buffer since the last call (reset by the call)."""
         return {}
+
+    def normalizer_sample(self, batch_indices, env_indices) -> dict:
+        """Stored raw observations at these rows, goals as stored (Baselines DDPG without HER)."""
+        return {k: v[batch_indices, env_indices] for k, v in self.observations.items()}
 
 
 class PlainReplayBuffer(TaskFacts, DictReplayBuffer):

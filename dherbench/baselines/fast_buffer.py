@@ -156,6 +156,15 @@ class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
         return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones
 
+    def normalizer_sample(self, batch_indices, env_indices) -> dict:
+        """Stored raw observations, a ``her_ratio`` share of goals relabelled by HER's strategy
+        (Baselines HER's normaliser samples its update this way; DHER's companion code too)."""
+        obs = {k: np.array(v[batch_indices, env_indices]) for k, v in self.observations.items()}
+        relabel = np.random.uniform(size=len(batch_indices)) < self.her_ratio
+        if relabel.any():
+            obs["desired_goal"][relabel] = sb3.sample_her_goals(self, batch_indices[relabel], env_indices[relabel])
+        return obs
+
     # packing -------------------------------------------------------------------
     @staticmethod
     def _normalize_dict(obs: dict, env) -> dict:

@@ -204,13 +204,19 @@ def algorithm_arguments(algo: AlgoSpec, overrides: dict) -> dict:
 
 
 def check_overrides(method: Method, algo: AlgoSpec, hyperparameters: dict) -> None:
-    """One-line errors for an override the algorithm (NAME) or the method's buffer (replay.NAME) does not take."""
+    """One-line errors for an override the algorithm (NAME), the method's buffer (replay.NAME)
+    or the run's learner settings (``learner.SETTINGS``) do not take."""
+    from . import learner
+
+    hyperparameters, settings = learner.split(hyperparameters)
+    learner.check(algo, settings)
     algo_overrides, _ = split_replay_options(method, hyperparameters)
     valid = sorted(init_defaults(algo.cls, _SET_BY_THE_RUN))
     unknown = sorted(set(algo_overrides) - set(valid))
     if unknown:
         raise ValueError(f"unknown hyperparameter {', '.join(unknown)} for algo {algo.name}; choose from "
-                         f"{', '.join(valid)}, or replay.NAME for a replay buffer option")
+                         f"{', '.join(valid)}, a learner setting ({', '.join(learner.SETTINGS)}), "
+                         f"or replay.NAME for a replay buffer option")
 
 
 def get_method(name: str) -> Method:

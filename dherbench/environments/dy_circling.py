@@ -8,7 +8,7 @@ import numpy as np
 
 from ..seam.robotics import MujocoFetchReachEnv
 from .base import HORIZON
-from .fetch_base import REACH_REGION, DynamicGoalMixin
+from .fetch_base import COMPANION_GOAL_Z, REACH_REGION, DynamicGoalMixin
 from .laws import CircleLaw
 from .rewards import check_positive
 
@@ -16,12 +16,21 @@ from .rewards import check_positive
 class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
     """Reach a goal that moves on a horizontal circle.
 
-    Defaults: radius 0.1 m and centre jitter +/- 0.05 m (companion code), centred
-    on the initial gripper position, start angle uniform in [0, 2 pi).
-    ``speed_unit="arc"`` (ours, default): ``velocity`` is metres of arc per step,
-    so a velocity sweep means the same on every task. ``speed_unit="angle"``
-    (companion code): the angle advances by ``velocity`` radians per step, which
-    at 0.011 is only 1.1 mm of arc per step, ten times slower than Dy-Reaching.
+    Defaults: radius 0.1 m and centre jitter +/- 0.05 m (companion code), start
+    angle uniform in [0, 2 pi); ``freeze="recheck"`` (companion code; ``fetch_base``).
+    The centre is the initial gripper position in every setting: the companion
+    code's fixed centre, the world point (0.8, 0.5), lies outside the arm's
+    measured reach (x >= 1.05 m), so no policy could follow that circle.
+
+    ``speed_unit="angle"`` (companion code, default; the paper gives only
+    v = 0.011): the angle advances by ``velocity`` radians per step, which at
+    0.011 is 1.1 mm of arc per step, ten times slower than Dy-Reaching.
+    ``speed_unit="arc"`` (this suite before issue 13): metres of arc per step.
+
+    ``goal_start="companion"`` (default): the goal at z = 0.5 (3.5 cm below the
+    gripper), turning clockwise seen from above (the companion's
+    x = c + r sin(angle), y = c + r cos(angle) with the angle growing).
+    ``goal_start="ours"``: at the gripper's height, turning anticlockwise.
     """
 
     SPEED_UNITS = ("arc", "angle")
@@ -31,10 +40,11 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         velocity: float = 0.011,
         reward_type: str = "sparse",
         distance_threshold: float = 0.01,
-        freeze_on_success: bool = True,
+        freeze: str = "recheck",
+        goal_start: str = "companion",
         radius: float = 0.10,
         center_jitter: float = 0.05,
-        speed_unit: str = "arc",
+        speed_unit: str = "angle",
         horizon: int = HORIZON,
         **kwargs,
     ):
@@ -43,8 +53,8 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         if speed_unit not in self.SPEED_UNITS:
             raise ValueError(f"unknown speed_unit {speed_unit!r}; choose one of {', '.join(self.SPEED_UNITS)}")
         self.speed_unit = speed_unit
-        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze_on_success, horizon,
-                    kwargs, (velocity, reward_type, distance_threshold, freeze_on_success, radius, center_jitter,
+        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon,
+                    kwargs, (velocity, reward_type, distance_threshold, freeze, goal_start, radius, center_jitter,
                              speed_unit, horizon))
         reach = self.radius + self.center_jitter
         anchor = self.initial_gripper_xpos[:2]
@@ -55,7 +65,9 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
 
     @property
     def angular_speed(self) -> float:
-        return self.velocity / self.radius if self.speed_unit == "arc" else self.velocity
+        """Radians per step, anticlockwise positive (the companion's circle turns clockwise)."""
+        speed = self.velocity / self.radius if self.speed_unit == "arc" else self.velocity
+        return -speed if self.goal_start == "companion" else speed
 
     def _new_law(self):
         center = self.initial_gripper_xpos[:2] + self.np_random.uniform(-self.center_jitter, self.center_jitter, 2)
@@ -64,5 +76,5 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
 
     def _start_goal(self):
         cx, cy = self._law.center
-        z = self.initial_gripper_xpos[2]
+        z = COMPANION_GOAL_Z if self.goal_start == "companion" else self.initial_gripper_xpos[2]
         return np.array([cx + self.radius * math.cos(self._phase), cy + self.radius * math.sin(self._phase), z])

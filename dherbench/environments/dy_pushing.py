@@ -14,11 +14,18 @@ class DyPushingEnv(LineGoalMixin, MujocoFetchPushEnv):
     """Push a box to a goal that slides across the table.
 
     Defaults (companion code): gripper blocked; object at initial gripper xy +
-    (0.1, U(-0.15, 0.15)); goal at initial gripper position + U(-0.15, 0.15) in
-    x and y on the table surface, moving along +y. Velocity 0.011 m/step (the
-    paper's value for the robotic tasks; the companion class default was 0.005).
-    The table is 0.70 m deep in y, so the path fits up to 0.013 m/step; 0.016
-    raises.
+    (0.1, U(-0.15, 0.15)); ``freeze="recheck"`` (``fetch_base``). Velocity 0.011
+    m/step (the paper's value for the robotic tasks; the companion class default
+    was 0.005).
+
+    ``goal_start="companion"`` (default): the goal starts at the initial gripper
+    position + U(-0.15, 0.15) in x and y, on the table surface, moving along +y;
+    its path may run off the table (0.55 m at 0.011), after which no push can
+    reach it. ``goal_start="ours"`` (this suite before issue 13): the same window
+    slid back along +y until the whole path stays on the table (TABLE_REGION):
+    at 0.011 the goal then starts 0.22-0.32 m behind the gripper and sweeps
+    across the object's resting place. The table is 0.70 m deep in y, so that
+    fit exists up to 0.013 m/step; faster raises.
     """
 
     REGION = TABLE_REGION
@@ -28,15 +35,16 @@ class DyPushingEnv(LineGoalMixin, MujocoFetchPushEnv):
         velocity: float = 0.011,
         reward_type: str = "sparse",
         distance_threshold: float = 0.01,
-        freeze_on_success: bool = True,
+        freeze: str = "recheck",
+        goal_start: str = "companion",
         direction=(0.0, 1.0, 0.0),
         start_jitter: float = 0.15,
         horizon: int = HORIZON,
         **kwargs,
     ):
-        self._init_line(direction, start_jitter)
-        self._setup(MujocoFetchPushEnv, velocity, reward_type, distance_threshold, freeze_on_success, horizon,
-                    kwargs, (velocity, reward_type, distance_threshold, freeze_on_success, direction, start_jitter,
+        self._init_line(direction, start_jitter, goal_start)
+        self._setup(MujocoFetchPushEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon,
+                    kwargs, (velocity, reward_type, distance_threshold, freeze, goal_start, direction, start_jitter,
                              horizon))
         self._start_goal()  # fail early on a path that cannot fit
 

@@ -5,20 +5,31 @@ gymnasium-robotics' MuJoCo Fetch reach and push environments and change only
 what the paper changes: the goal moves by a law every step, the tolerance is
 1 cm, and the reward is one of the paper's three.
 
-Step order follows the companion code: if the goal has not been reached (or
-``freeze_on_success`` is off) it moves by its law, then the parent applies the
-action, steps the physics and observes, so observation and reward see the new
-goal (the paper's r(s_t, a_t, g_{t+1})). With ``freeze_on_success`` (the
-companion code's behaviour, not mentioned in the paper) a caught goal stays
-where it was caught.
+Step order follows the companion code: unless the freeze holds it, the goal
+moves by its law, then the parent applies the action, steps the physics and
+observes, so observation and reward see the new goal (the paper's
+r(s_t, a_t, g_{t+1})). The freeze (``freeze``; the paper does not mention one):
 
-Every goal path is sampled so that it stays inside a region the gripper (or,
-for pushing, the object on the table) can reach for the whole horizon; a
-velocity whose path cannot fit raises a ValueError naming the largest one
-that does. The regions were measured on gymnasium-robotics 1.4.2 / MuJoCo
-3.11 by driving the gripper to grid points (tests/test_fetch_tasks.py keeps
-that measurement honest). Every private of gymnasium-robotics used here is
-reached through ``dherbench.seam.robotics``.
+- ``"recheck"`` (companion code, default): at the start of every step, the goal
+  stays put if the achieved goal is within eps of it, and moves on again once
+  the gripper (or object) has left;
+- ``"permanent"`` (this suite before issue 13): a caught goal stays where it
+  was caught for the rest of the episode;
+- ``"off"``: the goal always moves.
+
+Where the goal starts (``goal_start``; the paper says only "randomly chosen"):
+
+- ``"companion"`` (default): the companion code's start distribution, axis
+  and goal height; the path may leave the reachable region, and such a goal can
+  no longer be caught (that is the companion's task);
+- ``"ours"``: the path is fitted inside a region the gripper (or, for pushing,
+  the object on the table) can reach for the whole horizon; a velocity whose
+  path cannot fit raises a ValueError naming the largest one that does.
+
+The regions were measured on gymnasium-robotics 1.4.2 / MuJoCo 3.11 by driving
+the gripper to grid points (tests/test_fetch_tasks.py keeps that measurement
+honest). Every private of gymnasium-robotics used here is reached through
+``dherbench.seam.robotics``.
 """
 
 from __future__ import annotations
@@ -37,6 +48,16 @@ from .rewards import check_positive, check_reward_type, goal_distance, is_succes
 REACH_REGION = (np.array([1.05, 0.25, 0.40]), np.array([1.50, 1.25, 0.90]))
 # Push: the table top (x 1.05..1.55, y 0.40..1.10) less the object's half size (2.5 cm).
 TABLE_REGION = (np.array([1.075, 0.425, 0.0]), np.array([1.525, 1.075, 1.0]))
+
+FREEZES = ("recheck", "permanent", "off")  # see the module docstring
+GOAL_STARTS = ("companion", "ours")
+COMPANION_GOAL_Z = 0.5  # the companion code's goal height on the reach tasks (the gripper starts at ~0.535)
+
+
+def check_choice(name: str, value, choices) -> str:
+    if value not in choices:
+        raise ValueError(f"unknown {name} {value!r}; choose one of {', '.join(choices)}")
+    return value
 
 
 def _check_direction(direction) -> tuple[float, float, float]:
@@ -141,16 +162,18 @@ class DynamicGoalMixin:
         self.initial_qpos = np.copy(self.data.qpos)
         self.initial_qvel = np.copy(self.data.qvel)
 
-    def _setup(self, parent, velocity, reward_type, distance_threshold, freeze_on_success, horizon, kwargs,
+    def _setup(self, parent, velocity, reward_type, distance_threshold, freeze, goal_start, horizon, kwargs,
                pickle_args):
         """Validate the shared parameters, build the Fetch parent, and record the args for pickling."""
         self.velocity = check_positive("velocity", velocity)
         self.reward_type = check_reward_type(reward_type)
         self.distance_threshold = check_positive("distance_threshold", distance_threshold, allow_zero=True)
-        self.freeze_on_success = bool(freeze_on_success)
+        self.freeze = check_choice("freeze", freeze, FREEZES)
+        self.goal_start = check_choice("goal_start", goal_start, GOAL_STARTS)
         self.horizon = check_horizon(horizon)
         self._law = None
         self._reached = False
+        self._achieved = None  # the achieved goal now (after the last reset or step), for the re-checked freeze
         self._steps = 0
         parent.__init__(self, reward_type="sparse", **kwargs)
         robotics.check_instance(self)
@@ -181,17 +204,27 @@ class DynamicGoalMixin:
         self._reached = False
         return self._start_goal()
 
+    def _goal_moves(self) -> bool:
+        """Whether the goal moves at the start of this step (the freeze, module docstring)."""
+        if self.freeze == "permanent":
+            return not self._reached
+        if self.freeze == "recheck":
+            return not bool(is_success(goal_distance(self._achieved, self.goal), self.distance_threshold))
+        return True
+
     def step(self, action):
-        if not (self.freeze_on_success and self._reached):
+        if self._goal_moves():
             self.goal = self._law.forward(self.goal, 1)
         obs, reward, terminated, truncated, info = super().step(action)
         self._reached = self._reached or bool(info["is_success"])
+        self._achieved = obs["achieved_goal"].copy()
         self._steps += 1
         info["goal_law"] = self._law
         return obs, reward, terminated, truncated or self._steps >= self.horizon, info
 
     def reset(self, *, seed=None, options=None):
         obs, info = super().reset(seed=seed, options=options)
+        self._achieved = obs["achieved_goal"].copy()
         self._steps = 0
         info["goal_law"] = self._law
         return obs, info
@@ -199,12 +232,14 @@ class DynamicGoalMixin:
 
 
 class LineGoalMixin(DynamicGoalMixin):
-    """A goal on a straight line from near ``_anchor()``, kept inside ``REGION``."""
+    """A goal on a straight line from near ``_anchor()``: the companion's start, or ours kept inside ``REGION``."""
 
     REGION: tuple[np.ndarray, np.ndarray]
+    DIRECTIONS = {"companion": (0.0, 1.0, 0.0), "ours": (0.0, 1.0, 0.0)}  # direction=None: the goal_start's axis
 
-    def _init_line(self, direction, start_jitter):
-        self.direction = _check_direction(direction)
+    def _init_line(self, direction, start_jitter, goal_start):
+        self.direction = _check_direction(self.DIRECTIONS.get(goal_start, (0.0, 1.0, 0.0))
+                                          if direction is None else direction)
         self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
 
     def _anchor(self) -> np.ndarray:
@@ -213,7 +248,15 @@ class LineGoalMixin(DynamicGoalMixin):
     def _new_law(self):
         return LineLaw(self.direction, self.velocity)
 
+    def _companion_goal(self, xy_jitter: np.ndarray) -> np.ndarray:
+        """The companion code's start: anchor + U(-jitter, jitter) in x and y; the height is the subclass's."""
+        goal = self._anchor().copy()
+        goal[:2] += xy_jitter
+        return goal
+
     def _start_goal(self):
+        if self.goal_start == "companion":
+            return self._companion_goal(self.np_random.uniform(-self.start_jitter, self.start_jitter, 2))
         travel = self.velocity * self.horizon
         jitter = np.array([self.start_jitter, self.start_jitter, 0.0])
         try:

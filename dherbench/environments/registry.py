@@ -32,7 +32,7 @@ class TaskSpec:
     paper_name: str
     default_algo: str  # key of baselines.methods.ALGOS: DDPG on the robotic tasks, DQN on Dy-Snake
     velocity_applies: bool  # does the velocity sweep (metres/step) apply?
-    max_velocity: float | None  # largest default-direction velocity whose path fits; None: any
+    max_velocity: float | None  # largest velocity whose path fits with goal_start="ours"; None: any
     render_kwargs: dict = field(default_factory=dict)  # constructor arguments for a rendered env ("{size}": pixels)
     grid_env_kwargs: bool = True  # do a grid's shared task parameters apply to this task?
 
@@ -48,6 +48,15 @@ class TaskSpec:
             for name, p in sig.parameters.items()
             if name != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
         }
+
+    def velocity_limit(self, overrides: dict | None = None) -> float | None:
+        """Largest velocity the task takes with these parameters (None: any).
+
+        Only a goal start fitted to the workspace (``goal_start="ours"``) bounds
+        it; the companion's start lets the path leave the workspace.
+        """
+        parameters = {**self.parameters(), **(overrides or {})}
+        return None if parameters.get("goal_start") == "companion" else self.max_velocity
 
     def rendering(self, size: int) -> dict:
         """Keyword arguments that make this task render ``size``-pixel frames."""

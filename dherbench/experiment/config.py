@@ -71,7 +71,7 @@ class RunConfig:
             raise ValueError(f"unknown task parameter {', '.join(unknown)} for {spec.name}; choose from "
                              f"{', '.join(p for p in parameters if p not in RUN_LEVEL_TASK_PARAMETERS)}")
         velocity = parameters["velocity"] if self.velocity is None else self.velocity
-        velocity = _check_velocity(spec, velocity)
+        velocity = _check_velocity(spec, velocity, env_kwargs)
         n_envs = algo.n_envs
         episodes = _check_int("episodes_per_epoch", _default(self.episodes_per_epoch, algo.episodes_per_epoch), 1)
         if episodes % n_envs:
@@ -97,11 +97,12 @@ class RunConfig:
 
     def effective(self) -> dict:
         """Everything this (resolved) run is built with, as Python values; ``canonical`` of it is hashed."""
+        from ..baselines import learner
         from ..baselines.methods import ALGOS, METHODS, REPLAY_PREFIX, algorithm_arguments, replay_options
 
         spec = get_task(self.task)
         method, algo = METHODS[self.method], ALGOS[self.algo]
-        hyper = dict(self.hyperparameters)
+        hyper, learner_overrides = learner.split(dict(self.hyperparameters))
         algo_overrides = {k: v for k, v in hyper.items() if not k.startswith(REPLAY_PREFIX)}
         replay_overrides = {k[len(REPLAY_PREFIX):]: v for k, v in hyper.items() if k.startswith(REPLAY_PREFIX)}
         parameters = dict(spec.parameters())
@@ -114,18 +115,23 @@ class RunConfig:
             arguments["train_freq"] = (horizon, "step")
         facts = {"distance_threshold": parameters["distance_threshold"],
                  "terminal_on_success": bool(spec.env_class.terminates_on_success), "seed": self.seed}
-        return {
+        effective = {
             "protocol": PROTOCOL,
             "seed": self.seed,
             "task": {"name": spec.name, "parameters": parameters,
                      "terminates_on_success": facts["terminal_on_success"]},
             "algorithm": {"name": algo.name, "policy": "MultiInputPolicy",
-                          "arguments": arguments, "n_envs": algo.n_envs, "normalizer": algo.normalizer,
+                          "arguments": arguments, "n_envs": algo.n_envs,
+                          "normalizer": learner.normalizer_arguments(algo, learner_overrides),
                           "noise_std": algo.noise_std},
             "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides)},
             "schedule": {"epochs": self.epochs, "episodes_per_epoch": self.episodes_per_epoch,
                          "test_episodes": self.test_episodes, "horizon": horizon},
         }
+        settings = learner.resolve(algo, learner_overrides)
+        if settings:  # the continuous-control algorithms only (learner.py); DQN's configuration is as before
+            effective["learner"] = settings
+        return effective
 
     def classes(self) -> dict:
         """Python names of the classes this run is built from (recorded with the provenance, not hashed)."""
@@ -223,7 +229,9 @@ def _restates(base: dict, name: str, value) -> bool:
     """Whether the override ``name=value`` leaves the effective configuration ``base`` as it is."""
     from ..baselines.methods import REPLAY_PREFIX
 
-    if name.startswith(REPLAY_PREFIX):
+    if name in base.get("learner", {}):
+        current = base["learner"][name]
+    elif name.startswith(REPLAY_PREFIX):
         current = base["replay"]["options"].get(name[len(REPLAY_PREFIX):], _MISSING)
     else:
         current = base["algorithm"]["arguments"].get(name, _MISSING)
@@ -251,7 +259,7 @@ def _check_int(name: str, value, minimum: int) -> int:
     return int(value)
 
 
-def _check_velocity(spec, velocity):
+def _check_velocity(spec, velocity, env_kwargs=None):
     """A finite positive number within the task's range; a whole number of cells per step on a grid task."""
     if isinstance(velocity, bool) or not isinstance(velocity, numbers.Real) or not math.isfinite(velocity) \
             or velocity <= 0:
@@ -260,6 +268,7 @@ def _check_velocity(spec, velocity):
         if velocity != int(velocity):
             raise ValueError(f"velocity on {spec.name} is whole cells per step, an integer >= 1, got {velocity!r}")
         return int(velocity)
-    if spec.max_velocity is not None and velocity > spec.max_velocity:
-        raise ValueError(f"velocity {velocity} is too fast for {spec.name}: valid range (0, {spec.max_velocity:.4f}]")
+    limit = spec.velocity_limit(env_kwargs)
+    if limit is not None and velocity > limit:
+        raise ValueError(f"velocity {velocity} is too fast for {spec.name}: valid range (0, {limit:.4f}]")
     return float(velocity)

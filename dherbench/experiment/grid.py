@@ -124,9 +124,10 @@ def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smok
             algo = get_algo(task.default_algo)
         velocities: tuple = (None,)
         if task.velocity_applies and grid.velocities:
-            velocities = tuple(v for v in grid.velocities if task.max_velocity is None or v <= task.max_velocity)
+            limit = task.velocity_limit(dict(grid.env_kwargs) if task.grid_env_kwargs else {})
+            velocities = tuple(v for v in grid.velocities if limit is None or v <= limit)
             skipped += [f"{task.name} at velocity {v}: its goal path leaves the workspace "
-                        f"(valid up to {task.max_velocity:.4f})" for v in grid.velocities if v not in velocities]
+                        f"(valid up to {limit:.4f})" for v in grid.velocities if v not in velocities]
         schedule = dict(grid.schedule)
         hyper = dict(grid.hyperparameters)
         if smoke:

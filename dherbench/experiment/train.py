@@ -22,7 +22,9 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+from ..baselines.goal_view import InitialGoalTracker, InitialGoalView
 from ..baselines.methods import ALGOS, REPLAYS
+from ..baselines.normalizer import BaselinesNormalize
 from ..environments import make_env
 from ..seam import sb3
 from . import checkpoint, store
@@ -65,8 +67,24 @@ class Run:
     eval_env: DummyVecEnv
 
 
-def _vec_env(task: str, parameters: dict, n_envs: int) -> DummyVecEnv:
+def _vec_env(task: str, parameters: dict, n_envs: int, goal_view: str = "live") -> DummyVecEnv:
+    if goal_view == "initial":
+        return DummyVecEnv([lambda: InitialGoalView(make_env(task, **parameters))] * n_envs)
     return DummyVecEnv([lambda: make_env(task, **parameters)] * n_envs)
+
+
+def _normalized(env: DummyVecEnv, normalizer: dict | None):
+    """The training env under the run's normaliser: Baselines HER's (``kind`` baselines), VecNormalize's, or none."""
+    if normalizer is None:
+        return env
+    if normalizer.get("kind") == "baselines":
+        return BaselinesNormalize(env, **{k: v for k, v in normalizer.items() if k != "kind"})
+    return VecNormalize(env, **normalizer)
+
+
+def goal_view(effective: dict) -> str:
+    """The learner's view of the goal (``learner.py``); runs stored before the setting existed saw it live."""
+    return effective.get("learner", {}).get("goal_view", "live")
 
 
 def build_run(config: RunConfig) -> Run:
@@ -77,9 +95,8 @@ def build_run(config: RunConfig) -> Run:
     th.set_num_threads(1)
     set_random_seed(config.seed)
 
-    train_env = _vec_env(task["name"], task["parameters"], algo["n_envs"])
-    if algo["normalizer"] is not None:
-        train_env = VecNormalize(train_env, **algo["normalizer"])
+    train_env = _normalized(_vec_env(task["name"], task["parameters"], algo["n_envs"], goal_view(effective)),
+                            algo["normalizer"])
     eval_env = _vec_env(task["name"], {**task["parameters"], "reward_type": "sparse"}, algo["n_envs"])
 
     arguments = copy.deepcopy(algo["arguments"])  # the constructors write into some (policy_kwargs)
@@ -118,17 +135,25 @@ def begin_epoch(run: Run, epoch: int) -> None:
 
 
 def evaluate(run: Run, episodes: int, seed: int) -> dict[str, float]:
-    """Deterministic test episodes: any-step success, last-step success, final distance."""
+    """Deterministic test episodes: any-step success, last-step success, final distance.
+
+    Success and distance are the task's own, on the real moving goal; with the
+    initial-goal view the policy is shown the goal read at reset, as in training.
+    """
     env, model = run.eval_env, run.model
     env.seed(seed)
     normalizer = run.train_env if isinstance(run.train_env, VecNormalize) else None
+    initial_view = goal_view(run.effective) == "initial"
     hits, finals, distances = [], [], []
     while len(hits) < episodes:
         obs = env.reset()
+        tracker = InitialGoalTracker(obs) if initial_view else None
         hit = np.zeros(env.num_envs, dtype=bool)
         finished = np.zeros(env.num_envs, dtype=bool)
+        dones = None
         while not finished.all():
-            policy_obs = normalizer.normalize_obs(obs) if normalizer is not None else obs
+            seen = tracker.view(obs, dones) if tracker is not None else obs
+            policy_obs = normalizer.normalize_obs(seen) if normalizer is not None else seen
             action, _ = model.predict(policy_obs, deterministic=True)
             obs, _, dones, infos = env.step(action)
             hit |= np.array([bool(i.get("is_success", False)) for i in infos]) & ~finished

@@ -24,7 +24,7 @@ SUPPORTED = "2.9.x"  # the minor version the code and its exactness tests were w
 INSTALLED = stable_baselines3.__version__
 
 # hooks we override (an override of a renamed hook would silently never run) or call
-ALGORITHM_HOOKS = ("_sample_action", "_setup_model", "_update_learning_rate")
+ALGORITHM_HOOKS = ("_sample_action", "_setup_model", "_update_learning_rate", "_store_transition")
 DQN_HOOKS = ("_on_step",)
 HER_BUFFER_HOOKS = ("_sample_goals", "_compute_episode_length", "_normalize_obs", "_normalize_reward")
 VEC_NORMALIZE_HOOKS = ("_normalize_obs",)
