@@ -16,7 +16,7 @@ SWEEP = (0.001, 0.011, 0.016)
 
 
 def _max_sweep_velocity(task):
-    vmax = TASKS[task].max_velocity
+    vmax = TASKS[task].velocity_limit({"goal_start": "ours"})
     return max(v for v in SWEEP if vmax is None or v <= vmax)
 
 
@@ -67,7 +67,8 @@ def test_same_seed_same_trajectory_and_pickle(task):
 @pytest.mark.parametrize("task", FETCH)
 @pytest.mark.parametrize("velocity", [0.001, 0.011])
 def test_goal_moves_exactly_velocity_per_step(task, velocity):
-    env = make_env(task, velocity=velocity, freeze_on_success=False).unwrapped
+    env = make_env(task, velocity=velocity, freeze="off", **({"speed_unit": "arc"} if task == "dy-circling" else {})
+                   ).unwrapped
     path = _goal_path(env, seed=0)
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
     if task == "dy-circling":  # a chord of an arc of length v: 2 r sin(v / 2r)
@@ -82,16 +83,16 @@ def test_goal_moves_exactly_velocity_per_step(task, velocity):
 
 
 def test_circle_angle_unit_is_companion_radians():
-    env = make_env("dy-circling", velocity=0.011, speed_unit="angle", freeze_on_success=False).unwrapped
+    env = make_env("dy-circling", velocity=0.011, speed_unit="angle", freeze="off").unwrapped
     path = _goal_path(env, seed=0, steps=5)
-    assert env.goal_law.angular_speed == pytest.approx(0.011)
+    assert env.goal_law.angular_speed == pytest.approx(-0.011)  # the companion's circle turns clockwise
     chord = 2 * env.radius * np.sin(0.011 / 2)
     np.testing.assert_allclose(np.linalg.norm(np.diff(path, axis=0), axis=1), chord, rtol=1e-5)
 
 
 @pytest.mark.parametrize("task", FETCH)
-def test_goal_freezes_where_it_was_reached(task):
-    env = make_env(task, velocity=0.011, freeze_on_success=True).unwrapped
+def test_permanent_freeze_keeps_the_goal_where_it_was_reached(task):
+    env = make_env(task, velocity=0.011, freeze="permanent").unwrapped
     obs, _ = env.reset(seed=1)
     # put the goal one law step before the achieved goal, so the next move lands on it
     env.goal = env.goal_law.backward(obs["achieved_goal"], 1)
@@ -130,8 +131,9 @@ def test_rewards_match_paper_formulas_on_batches(task, reward_type):
 
 @pytest.mark.parametrize("task", FETCH)
 def test_goal_path_stays_in_workspace_for_the_sweep(task):
+    """Our goal start (``goal_start="ours"``) fits the whole path in the workspace."""
     velocity = _max_sweep_velocity(task)
-    env = make_env(task, velocity=velocity, freeze_on_success=False).unwrapped
+    env = make_env(task, velocity=velocity, freeze="off", goal_start="ours").unwrapped
     region = TABLE_REGION if task == "dy-pushing" else REACH_REGION
     for seed in range(20):
         obs, _ = env.reset(seed=seed)
@@ -141,7 +143,7 @@ def test_goal_path_stays_in_workspace_for_the_sweep(task):
 
 def test_pushing_rejects_a_velocity_whose_path_leaves_the_table():
     with pytest.raises(ValueError, match=r"valid range \(0, 0.0130\]"):
-        make_env("dy-pushing", velocity=0.016)
+        make_env("dy-pushing", velocity=0.016, goal_start="ours")
 
 
 def test_reach_region_is_reachable_by_the_gripper():
@@ -168,7 +170,9 @@ def test_reach_region_is_reachable_by_the_gripper():
         (dict(velocity=0.0), "velocity must be a finite number > 0"),
         (dict(reward_type="shaped"), "choose one of sparse, dense, dense2"),
         (dict(distance_threshold=-1), "distance_threshold must be a finite number >= 0"),
-        (dict(velocity=0.05), r"valid range \(0, 0.0200\]"),
+        (dict(velocity=0.05, goal_start="ours"), r"valid range \(0, 0.0200\]"),
+        (dict(freeze="always"), "unknown freeze 'always'; choose one of recheck, permanent, off"),
+        (dict(goal_start="random"), "unknown goal_start 'random'; choose one of companion, ours"),
     ],
 )
 def test_bad_parameters_raise_clear_errors(kwargs, match):

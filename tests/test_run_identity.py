@@ -25,7 +25,8 @@ BASE = RunConfig("dy-reaching", "dher", velocity=0.011)
     dict(hyperparameters=(("replay.future_p", 0.8),)),
     dict(hyperparameters=(("replay.distance_threshold", 0.01), ("gamma", 0.98))),
     dict(env_kwargs=(("start_jitter", 0.1),)),
-    dict(env_kwargs=(("direction", [0, 1, 0]),)),  # a TOML list for the default tuple
+    dict(env_kwargs=(("freeze", "recheck"), ("goal_start", "companion"))),
+    dict(hyperparameters=(("goal_view", "live"), ("normalizer", "baselines"), ("next_goal", "next"))),
     dict(algo="ddpg", epochs=50, episodes_per_epoch=100, test_episodes=20),
 ])
 def test_naming_a_default_gives_the_same_id(spelled):
