@@ -47,6 +47,12 @@ def test_grids_expand_and_share_runs():
     assert all(r.epochs == 50 and r.episodes_per_epoch == 100 for r in fig3)
     full, skipped = expand(load_grid("full"))
     assert len({r.run_id for r in full}) == len(full)
+    # the companion's goal start lets a path leave the table, so Dy-Pushing runs at 0.016 too ...
+    assert not skipped and any(r.task == "dy-pushing" and r.velocity == 0.016 for r in full)
+    # ... while our fitted start cannot fit it
+    from dataclasses import replace
+
+    _, skipped = expand(replace(load_grid("full"), env_kwargs={"goal_start": "ours"}))
     assert any("dy-pushing at velocity 0.016" in s for s in skipped)
     snake, _ = expand(load_grid("snake"))
     assert all(r.algo == "dqn" and r.epochs == 200 for r in snake)

@@ -238,15 +238,15 @@ class LineGoalMixin(DynamicGoalMixin):
     DIRECTIONS = {"companion": (0.0, 1.0, 0.0), "ours": (0.0, 1.0, 0.0)}  # direction=None: the goal_start's axis
 
     def _init_line(self, direction, start_jitter, goal_start):
-        self.direction = _check_direction(self.DIRECTIONS.get(goal_start, (0.0, 1.0, 0.0))
-                                          if direction is None else direction)
+        self.direction = None if direction is None else _check_direction(direction)  # the parameter, as given
+        self.axis = self.direction or _check_direction(self.DIRECTIONS.get(goal_start, (0.0, 1.0, 0.0)))
         self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
 
     def _anchor(self) -> np.ndarray:
         return self.initial_gripper_xpos[:3].copy()
 
     def _new_law(self):
-        return LineLaw(self.direction, self.velocity)
+        return LineLaw(self.axis, self.velocity)
 
     def _companion_goal(self, xy_jitter: np.ndarray) -> np.ndarray:
         """The companion code's start: anchor + U(-jitter, jitter) in x and y; the height is the subclass's."""
@@ -260,11 +260,11 @@ class LineGoalMixin(DynamicGoalMixin):
         travel = self.velocity * self.horizon
         jitter = np.array([self.start_jitter, self.start_jitter, 0.0])
         try:
-            return fit_line_start(self.np_random, self._anchor(), jitter, self.direction, travel, self.REGION)
+            return fit_line_start(self.np_random, self._anchor(), jitter, self.axis, travel, self.REGION)
         except ValueError:
-            vmax = max_line_velocity(self.direction, self.REGION, self.horizon)
+            vmax = max_line_velocity(self.axis, self.REGION, self.horizon)
             raise ValueError(
                 f"{type(self).__name__}: velocity {self.velocity} moves the goal {travel:.3f} m in "
-                f"{self.horizon} steps along {self.direction}, beyond the reachable workspace; "
+                f"{self.horizon} steps along {self.axis}, beyond the reachable workspace; "
                 f"valid range (0, {vmax:.4f}]"
             ) from None
