@@ -30,7 +30,7 @@ def envs() -> None:
         table.add_column(column, overflow="fold")
     for spec in TASKS.values():
         params = ", ".join(f"{k}={v!r}" for k, v in spec.parameters().items())
-        vmax = "-" if spec.max_velocity is None else f"{spec.max_velocity:.4f}"
+        vmax = "-" if spec.velocity_limit() is None else f"{spec.velocity_limit():.4f}"  # with the default goal_start
         table.add_row(spec.name, spec.env_id, spec.paper_name, ALGOS[spec.default_algo].label, vmax, params)
     console.print(table)
 

@@ -70,11 +70,15 @@ def _check_direction(direction) -> tuple[float, float, float]:
 def fit_line_start(rng, anchor, jitter, direction, travel, region) -> np.ndarray:
     """Start of a straight path of length ``travel`` whose every point lies in ``region``.
 
-    As in the companion code the goal starts at the anchor (the gripper) plus
-    uniform jitter and moves away from it. Where that path would leave the
-    region, the jitter window slides back along the direction of motion, to the
-    nearest place where the whole path fits (keeping its width), so the goal
-    then starts behind the anchor and passes it.
+    ``goal_start="ours"``: the jitter window round the anchor (the gripper) is
+    clipped, per axis, to the starts whose whole path fits; where it lies
+    entirely beyond them it slides back along the direction of motion to the
+    nearest place where the path fits, keeping its width where the feasible
+    range is that wide (else taking all of it), so the goal then starts behind
+    the anchor and passes it. A window that only overlaps the feasible starts is
+    cut, not slid. Dy-Reaching's 20 cm y window: [0.649, 0.70] at 0.011 (cut to
+    5 cm), [0.25, 0.45] at 0.016 (slid); Dy-Pushing's 30 cm window at 0.011:
+    [0.425, 0.525] (slid, cut to the 10 cm that fit).
     """
     d = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
     lo = region[0] - np.minimum(0.0, d * travel)  # feasible starts, per axis
