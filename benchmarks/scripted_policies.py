@@ -4,13 +4,14 @@ Policies: 'nothing' (zero action), 'chase' (steer to the goal's current
 position), 'lead1' (to where it will be one step later). On Dy-Pushing the
 gripper steers to a point 3 cm behind the box on the line from the box to that
 target and pushes along it (a crude push; the gripper is blocked).
-Settings: goal_start (companion / ours) x freeze (recheck / permanent / off).
+Settings: goal_start (companion / ours) x freeze (recheck / permanent / off);
+on Dy-Circling also speed_unit (angle, the default / arc).
 Each cell: N seeded episodes (seeds 0..N-1); any-step success (the metric the
 train loop reports) and last-step success. Any-step success does not depend on
 the freeze (it only acts after a first catch); last-step success does.
 Dy-Pushing with goal_start=ours has no fitted path at 0.016 (cell marked '-').
 
-    python benchmarks/scripted_policies.py [--episodes 30] > table.md
+    python benchmarks/scripted_policies.py [--episodes 30] [--tasks dy-reaching,...] [--speed-units angle,arc]
 """
 import argparse
 import itertools
@@ -45,9 +46,10 @@ def action(env, obs, lead):
     return np.r_[np.clip(delta / 0.05 * 1.5, -1, 1), 0.0].astype(np.float32)
 
 
-def cell(task, velocity, start, freeze, episodes):
+def cell(task, velocity, start, freeze, episodes, speed_unit=None):
+    extra = {} if speed_unit is None else {"speed_unit": speed_unit}
     try:
-        env = make_env(task, velocity=velocity, goal_start=start, freeze=freeze).unwrapped
+        env = make_env(task, velocity=velocity, goal_start=start, freeze=freeze, **extra).unwrapped
     except ValueError:
         return None
     out = {}
@@ -68,14 +70,19 @@ def cell(task, velocity, start, freeze, episodes):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--speed-units", default="angle,arc", help="Dy-Circling's speed units to run")
     args = parser.parse_args()
     print(f"any-step / last-step success, {args.episodes} episodes per cell (seeds 0..{args.episodes - 1})\n")
     print("| task | goal_start | freeze | velocity | " + " | ".join(POLICIES) + " |")
     print("|---|---|---|---|" + "---|" * len(POLICIES))
-    for task, start, freeze, v in itertools.product(TASKS, STARTS, FREEZES, VELOCITIES):
-        result = cell(task, v, start, freeze, args.episodes)
-        values = ["-"] * len(POLICIES) if result is None else [f"{a:.2f} / {f:.2f}" for a, f in result.values()]
-        print(f"| {task} | {start} | {freeze} | {v} | " + " | ".join(values) + " |", flush=True)
+    for task in args.tasks.split(","):
+        units = args.speed_units.split(",") if task == "dy-circling" else [None]
+        for unit, start, freeze, v in itertools.product(units, STARTS, FREEZES, VELOCITIES):
+            result = cell(task, v, start, freeze, args.episodes, unit)
+            values = ["-"] * len(POLICIES) if result is None else [f"{a:.2f} / {f:.2f}" for a, f in result.values()]
+            name = task if unit is None else f"{task} ({unit})"
+            print(f"| {name} | {start} | {freeze} | {v} | " + " | ".join(values) + " |", flush=True)
 
 
 if __name__ == "__main__":
