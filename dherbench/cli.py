@@ -50,7 +50,7 @@ def _root(
 def envs(as_json: bool = typer.Option(False, "--json", help="machine-readable output")) -> None:
     """List the four dynamic-goal tasks with their parameters and defaults."""
     rows = [{"name": spec.name, "gymnasium_id": spec.env_id, "paper_name": spec.paper_name,
-             "algorithm": spec.default_algo, "max_velocity": spec.max_velocity,
+             "algorithm": spec.default_algo, "max_velocity": spec.velocity_limit(),  # with the default goal_start
              "parameters": spec.parameters()} for spec in TASKS.values()]
     if as_json:
         typer.echo(to_json(rows))

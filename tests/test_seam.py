@@ -1,6 +1,8 @@
 """Every private of SB3 and gymnasium-robotics that dherbench relies on exists in the installed versions,
 and a missing one is a one-line error naming the installed and the supported version."""
 
+import re
+
 import pytest
 
 from dherbench.environments import TASKS, check_task, make_env
@@ -58,8 +60,8 @@ def test_no_module_outside_the_seam_spells_an_sb3_private():
         if path.parent.name == "seam":
             continue
         text = path.read_text()
-        for name in owned:
-            assert f".{name}" not in text, f"{path.relative_to(package)} spells {name}"
+        for name in owned:  # an override may call its parent's version (super()._hook)
+            assert not re.search(rf"(?<!super\(\))\.{name}\b", text), f"{path.relative_to(package)} spells {name}"
 
 
 @pytest.mark.parametrize("task", list(TASKS))

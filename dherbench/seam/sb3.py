@@ -24,9 +24,10 @@ SUPPORTED = "2.9.x"  # the minor version the code and its exactness tests were w
 INSTALLED = stable_baselines3.__version__
 
 # hooks our subclasses override (an override of a renamed hook would silently never run) ...
-ALGORITHM_OVERRIDES = ("_sample_action", "_setup_model")
+ALGORITHM_OVERRIDES = ("_sample_action", "_setup_model", "_store_transition")
 DQN_OVERRIDES = ("_on_step",)
 HER_BUFFER_OVERRIDES = ("_compute_episode_length",)
+VEC_NORMALIZE_OVERRIDES = ("_normalize_obs",)  # Baselines' normaliser clips before normalising
 # ... and private methods we call (only through the functions below)
 ALGORITHM_CALLS = ("_update_learning_rate",)
 HER_BUFFER_CALLS = ("_sample_goals", "_normalize_obs", "_normalize_reward")
@@ -42,7 +43,7 @@ LOGGER_STATE = ("name_to_value",)
 check("stable-baselines3", INSTALLED, SUPPORTED, OffPolicyAlgorithm, ALGORITHM_OVERRIDES + ALGORITHM_CALLS)
 check("stable-baselines3", INSTALLED, SUPPORTED, DQN, DQN_OVERRIDES)
 check("stable-baselines3", INSTALLED, SUPPORTED, HerReplayBuffer, HER_BUFFER_OVERRIDES + HER_BUFFER_CALLS)
-check("stable-baselines3", INSTALLED, SUPPORTED, VecNormalize, VEC_NORMALIZE_CALLS)
+check("stable-baselines3", INSTALLED, SUPPORTED, VecNormalize, VEC_NORMALIZE_CALLS + VEC_NORMALIZE_OVERRIDES)
 if not INSTALLED.startswith(SUPPORTED.rstrip("x")):
     warnings.warn(f"stable-baselines3 {INSTALLED} is untested with dherbench (supported: {SUPPORTED}); "
                   "runs may not be bit-identical to stored ones", stacklevel=2)
