@@ -63,7 +63,7 @@ def test_run_id_ignores_spelled_out_defaults():
         (["--method", "ppo"], "unknown method 'ppo'; choose one of plain, her, dense, dense2, herplus, dher"),
         (["--velocity", "nan"], "velocity must be a finite number > 0"),
         (["--velocity", "0"], "velocity must be a finite number > 0"),
-        (["--task", "dy-pushing", "--velocity", "0.016"], r"valid range (0, 0.0130]"),
+        (["--task", "dy-pushing", "--velocity", "0.016", "--env", "goal_start=ours"], r"valid range (0, 0.0130]"),
         (["--algo", "dqn"], "algo 'dqn' needs discrete actions, which dy-reaching does not have; use ddpg"),
         (["--test-episodes", "0"], "test_episodes must be an integer >= 1, got 0"),
         (["--episodes-per-epoch", "0"], "episodes_per_epoch must be an integer >= 1, got 0"),
@@ -74,7 +74,8 @@ def test_run_id_ignores_spelled_out_defaults():
     ],
 )
 def test_cli_train_rejects_bad_input_in_one_line(args, message, tmp_path):
-    result = CliRunner().invoke(app, ["train", *args, "--results", str(tmp_path)])
+    tiny = ["--epochs", "1", "--episodes-per-epoch", "2", "--test-episodes", "1"]  # the case's own flags win
+    result = CliRunner().invoke(app, ["train", *tiny, *args, "--results", str(tmp_path)])
     assert result.exit_code == 2
     assert message in result.output
     assert not (tmp_path / "runs").exists()
