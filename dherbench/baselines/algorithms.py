@@ -12,7 +12,11 @@ from stock SB3 is changed; everything else is SB3's own code path:
   with less work around them (``train``, ``FlatAdam``).
 - ``CompanionDQN``: the exploration schedule runs over the run's planned total
   steps, not over one ``learn`` call, so training in epochs (one ``learn`` per
-  epoch, as the train loop does) keeps the companion code's schedule.
+  epoch, as the train loop does) keeps the companion code's schedule; and
+  ``double_q`` (OpenAI Baselines' deepq, which the companion code trains
+  with, uses double Q-learning by default; SB3's DQN does not): the next
+  action is the online network's argmax, valued by the target network.
+  ``double_q=False`` is SB3's own ``train``, untouched.
 """
 
 from __future__ import annotations
@@ -193,11 +197,38 @@ class CompanionDDPG(DDPG):
 
 
 class CompanionDQN(DQN):
-    """DQN whose epsilon schedule spans ``planned_total_steps`` across many ``learn`` calls."""
+    """DQN whose epsilon schedule spans ``planned_total_steps`` across many ``learn`` calls,
+    with Baselines' double Q-learning as an option (``double_q``; module docstring)."""
 
-    def __init__(self, *args, planned_total_steps: int = 200_000, **kwargs):
+    def __init__(self, *args, planned_total_steps: int = 200_000, double_q: bool = False, **kwargs):
         self.planned_total_steps = int(planned_total_steps)
+        self.double_q = bool(double_q)
         super().__init__(*args, **kwargs)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """SB3's update; with ``double_q`` its target uses the online net's greedy next action."""
+        if not self.double_q:
+            return super().train(gradient_steps, batch_size)
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        losses = []
+        for _ in range(gradient_steps):
+            data = self.replay_buffer.sample(batch_size, env=sb3.vec_normalize_env(self))
+            discounts = data.discounts if data.discounts is not None else self.gamma
+            with th.no_grad():
+                next_actions = self.q_net(data.next_observations).argmax(dim=1, keepdim=True)
+                next_q = th.gather(self.q_net_target(data.next_observations), dim=1, index=next_actions)
+                target_q = data.rewards + (1 - data.dones) * discounts * next_q
+            current_q = th.gather(self.q_net(data.observations), dim=1, index=data.actions.long())
+            loss = F.smooth_l1_loss(current_q, target_q)
+            losses.append(loss.item())
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+            sb3.count_update(self)
+        self.logger.record("train/n_updates", sb3.n_updates(self), exclude="tensorboard")
+        self.logger.record("train/loss", np.mean(losses))
 
     def _on_step(self) -> None:
         super()._on_step()

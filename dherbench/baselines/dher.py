@@ -15,6 +15,23 @@ buffer overwrites one. Sampling follows the companion code (REFERENCE.md):
   the transition is episode i's at step p - s, its goal episode j's desired
   goal at q - s and its next goal episode j's at q - s + 1; the reward is
   recomputed with the task's ``compute_reward``.
+
+That is the paper's Algorithm 1 (``assembly="algorithm1"``). The companion
+code's DQN version (``dqn_dher/dher_sample.py``) assembles differently, and is
+offered as ``assembly="companion"`` (the default on Dy-Snake, ``methods``):
+
+- every batch keeps all ``batch_size`` stored transitions, and
+  ``segments_per_batch`` (default: the batch size, as the companion's) assembled
+  segments are *appended* to it (no success discount, ``future_p`` unused);
+- a segment is the up to ``segment_length`` (8) consecutive steps of episode i
+  that end at the match, each read with episode j's goals at the same back-off,
+  so its last transition is the catch (reward 0, done) and the earlier ones are
+  scored by the task's own reward.
+
+Matches are exact cells on a grid (the task's tolerance is 0) and, in both
+assemblies, come from the same index: two different failed episodes. Every
+assembled observation is rebuilt for its new goal and every done flag follows
+``relabel.relabelled_dones``.
 """
 
 from __future__ import annotations
@@ -28,7 +45,9 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from ..seam import sb3
 from .dher_search import MatchIndex
 from .fast_buffer import FastHerReplayBuffer
-from .relabel import relabelled_dones, task_rewards
+from .relabel import relabelled_dones, task_rewards, with_goals
+
+ASSEMBLIES = ("algorithm1", "companion")
 
 
 class DHERReplayBuffer(FastHerReplayBuffer):
@@ -45,6 +64,10 @@ class DHERReplayBuffer(FastHerReplayBuffer):
     :param future_p: the companion code's assembled share before the success discount.
     :param success_window: episodes over which the recent success rate is taken.
     :param max_matches: bound on stored matches (a uniform sample is kept past it).
+    :param assembly: "algorithm1" (the paper's, one transition per match, replacing part of
+        the batch) or "companion" (the companion DQN's segments, appended; module docstring).
+    :param segment_length: steps per companion segment (at most; fewer near an episode's start).
+    :param segments_per_batch: companion segments appended to each batch; None: the batch size.
     """
 
     def __init__(
@@ -53,13 +76,27 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         future_p: float = 0.8,
         success_window: int = 100,
         max_matches: int = 1_000_000,
+        assembly: str = "algorithm1",
+        segment_length: int = 8,
+        segments_per_batch: int | None = None,
         **kwargs,
     ):
         kwargs.setdefault("n_sampled_goal", 4)  # unused: DHER replaces HER's sampling
         super().__init__(*args, **kwargs)
         if not 0.0 <= future_p <= 1.0:
             raise ValueError(f"future_p must be in [0, 1], got {future_p}")
+        if assembly not in ASSEMBLIES:
+            raise ValueError(f"assembly must be one of {', '.join(ASSEMBLIES)}, got {assembly!r}")
+        if isinstance(segment_length, bool) or int(segment_length) != segment_length or segment_length < 1:
+            raise ValueError(f"segment_length must be an integer >= 1, got {segment_length!r}")
+        if segments_per_batch is not None and (isinstance(segments_per_batch, bool)
+                                               or int(segments_per_batch) != segments_per_batch
+                                               or segments_per_batch < 0):
+            raise ValueError(f"segments_per_batch must be None or an integer >= 0, got {segments_per_batch!r}")
         self.future_p = float(future_p)
+        self.assembly = assembly
+        self.segment_length = int(segment_length)
+        self.segments_per_batch = None if segments_per_batch is None else int(segments_per_batch)
         goal_dim = self.obs_shape["desired_goal"][0]
         self.index = MatchIndex(goal_dim, self.distance_threshold, max_matches=max_matches,
                                 seed=0 if self.seed is None else self.seed)
@@ -142,6 +179,8 @@ class DHERReplayBuffer(FastHerReplayBuffer):
 
     # sampling ----------------------------------------------------------------
     def sample(self, batch_size: int, env=None) -> DictReplayBufferSamples:
+        if self.assembly == "companion":
+            return self._sample_companion(batch_size, env)
         matches = self.index.matches
         n_assembled = int(self.future_p * (1.0 - self.recent_success_rate) * batch_size) if len(matches) else 0
         self.samples_drawn += batch_size
@@ -164,11 +203,51 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         s = np.random.randint(0, np.minimum(p, q) + 1)
         pos_i, env_i = (ep_i[:, 0] + p - s) % self.buffer_size, ep_i[:, 1]
         pos_j, env_j = (ep_j[:, 0] + q - s) % self.buffer_size, ep_j[:, 1]
+        return self._transitions(pos_i, env_i, pos_j, env_j)
+
+    def _transitions(self, pos_i, env_i, pos_j, env_j):
+        """Raw transitions: episode i's at (pos_i, env_i), read with episode j's goals at (pos_j, env_j)."""
         obs = {k: v[pos_i, env_i].copy() for k, v in self.observations.items()}
         next_obs = {k: v[pos_i, env_i].copy() for k, v in self.next_observations.items()}
-        obs["desired_goal"] = self.observations["desired_goal"][pos_j, env_j].copy()  # episode j at q - s
-        next_obs["desired_goal"] = self.next_observations["desired_goal"][pos_j, env_j].copy()  # q - s + 1
+        with_goals(self, obs, next_obs,
+                   self.observations["desired_goal"][pos_j, env_j].copy(),  # episode j at q - s
+                   self.next_observations["desired_goal"][pos_j, env_j].copy())  # and at q - s + 1
         rewards = task_rewards(self, next_obs)
         dones = self.dones[pos_i, env_i] * (1 - self.timeouts[pos_i, env_i])
-        dones = relabelled_dones(dones, rewards, self.terminal_on_success)
+        dones = relabelled_dones(self, next_obs, dones)
         return obs, next_obs, self.actions[pos_i, env_i], rewards, dones
+
+    # the companion code's DQN assembly -------------------------------------------
+    def _sample_companion(self, batch_size: int, env=None) -> DictReplayBufferSamples:
+        """``batch_size`` stored transitions, then the assembled segments appended."""
+        real = self._real_raw(*self._draw(batch_size))
+        matches = self.index.matches
+        n_segments = batch_size if self.segments_per_batch is None else self.segments_per_batch
+        if len(matches) == 0 or n_segments == 0:
+            self.samples_drawn += batch_size
+            return self._pack([real], env)
+        rows = matches[np.random.randint(len(matches), size=n_segments)]
+        segments = self.assemble_segments(rows)
+        n_assembled = len(segments[3])
+        self.samples_drawn += batch_size + n_assembled
+        self.assembled_drawn += n_assembled
+        return self._pack([real, segments], env)
+
+    def assemble_segments(self, rows: np.ndarray):
+        """Raw companion segments for match rows (i, p, j, q), one after the other.
+
+        Row (i, p, j, q) gives k = min(segment_length, p + 1, q + 1) transitions:
+        episode i's at steps p - k + 1 .. p, read with episode j's goals at
+        q - k + 1 .. q, so the last one reaches j's goal (the match).
+        """
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+        table = self._episode_table()
+        p, q = rows[:, 1], rows[:, 3]
+        lengths = np.minimum(self.segment_length, np.minimum(p, q) + 1)
+        segment = np.repeat(np.arange(len(rows)), lengths)
+        ends = np.cumsum(lengths)
+        back = ends[segment] - 1 - np.arange(int(ends[-1]) if len(ends) else 0)  # k-1 .. 0 within each segment
+        ep_i, ep_j = table[rows[segment, 0]], table[rows[segment, 2]]
+        pos_i = (ep_i[:, 0] + p[segment] - back) % self.buffer_size
+        pos_j = (ep_j[:, 0] + q[segment] - back) % self.buffer_size
+        return self._transitions(pos_i, ep_i[:, 1], pos_j, ep_j[:, 1])

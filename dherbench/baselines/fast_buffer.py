@@ -43,6 +43,7 @@ from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from ..seam import sb3
 from .contract import TaskFacts
+from .relabel import relabelled_dones, with_goals
 
 Raw = tuple  # (obs dict, next_obs dict, actions, rewards (n,), dones (n,)), unnormalised numpy
 
@@ -68,8 +69,8 @@ class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
     """``HerReplayBuffer`` with exact speed-ups (see module docstring).
 
     Takes SB3's arguments plus ``float32_storage`` and the task facts of
-    ``contract`` (HER's own sampling keeps SB3's done flags, so it uses none of
-    them; HER+ and DHER do).
+    ``contract``: ``terminal_on_success`` sets the done flag of a relabelled
+    success as HER+ and DHER do (``relabel.relabelled_dones``).
     """
 
     def __init__(
@@ -141,7 +142,9 @@ class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
         return obs, next_obs, self.actions[batch_indices, env_indices], self.rewards[batch_indices, env_indices], dones
 
     def _virtual_raw(self, batch_indices, env_indices) -> Raw:
-        """Stock HER's virtual transitions ('future' etc.), unnormalised."""
+        """Stock HER's virtual transitions ('future' etc.), unnormalised; observations rebuilt for the
+        new goal and done flags by ``relabel`` (both as stock where the task keeps no goal in its
+        observation and does not end on success: the Fetch tasks)."""
         obs = {k: o[batch_indices, env_indices, :] for k, o in self.observations.items()}
         next_obs = {k: o[batch_indices, env_indices, :] for k, o in self.next_observations.items()}
         if self.copy_info_dict:
@@ -149,11 +152,11 @@ class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
         else:
             infos = [{} for _ in range(len(batch_indices))]
         new_goals = sb3.sample_her_goals(self, batch_indices, env_indices)
-        obs["desired_goal"] = new_goals
-        next_obs["desired_goal"] = new_goals
+        with_goals(self, obs, next_obs, new_goals, new_goals)
         rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], obs["desired_goal"], infos,
                                       indices=[0])[0].astype(np.float32)
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
+        dones = relabelled_dones(self, next_obs, dones)
         return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones
 
     # packing -------------------------------------------------------------------

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .fast_buffer import FastHerReplayBuffer
-from .relabel import relabelled_dones, task_rewards
+from .relabel import relabelled_dones, task_rewards, with_goals
 
 
 class HerPlusReplayBuffer(FastHerReplayBuffer):
@@ -68,10 +68,8 @@ class HerPlusReplayBuffer(FastHerReplayBuffer):
         obs = {key: o[batch_indices, env_indices, :] for key, o in self.observations.items()}
         next_obs = {key: o[batch_indices, env_indices, :] for key, o in self.next_observations.items()}
         goal, next_goal = self.relabelled_goals(batch_indices, env_indices)
-        dtype = obs["desired_goal"].dtype
-        obs["desired_goal"] = goal.astype(dtype)
-        next_obs["desired_goal"] = next_goal.astype(dtype)
+        with_goals(self, obs, next_obs, goal, next_goal)
         rewards = task_rewards(self, next_obs)
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
-        dones = relabelled_dones(dones, rewards, self.terminal_on_success)
+        dones = relabelled_dones(self, next_obs, dones)
         return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones

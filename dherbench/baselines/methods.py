@@ -68,6 +68,14 @@ REPLAYS: dict[str, Replay] = {
 }
 
 
+# A task's own choices for a replay buffer's options, by (task, replay key): between the method's
+# options and the run's overrides, so they show in the effective configuration and the id.
+# Dy-Snake: the companion code's DQN assembly of DHER experience (dqn_dher/dher_sample.py).
+TASK_REPLAY_OPTIONS: dict[tuple[str, str], dict] = {
+    ("dy-snake", "dher"): {"assembly": "companion"},
+}
+
+
 def load_class(path: str) -> type:
     module, _, name = path.partition(":")
     return getattr(import_module(module), name)
@@ -95,12 +103,14 @@ def init_defaults(cls: type, exclude: set[str] = frozenset()) -> dict[str, objec
     return names
 
 
-def replay_options(method: Method, task_facts: dict, overrides: dict) -> dict:
-    """Every option the method's buffer is built with: class defaults < method's < task facts < overrides."""
+def replay_options(method: Method, task_facts: dict, overrides: dict, task: str | None = None) -> dict:
+    """Every option the method's buffer is built with:
+    class defaults < method's < task facts < the task's own (``TASK_REPLAY_OPTIONS``) < overrides."""
     replay = REPLAYS[method.replay]
     options = {k: v for k, v in init_defaults(replay.cls, _BUILT_BY_SB3).items() if v is not REQUIRED}
     options.update(replay.options)
     options.update({k: v for k, v in task_facts.items() if k in options})
+    options.update(TASK_REPLAY_OPTIONS.get((task, method.replay), {}))
     options.update(overrides)
     return copy.deepcopy(options)
 
@@ -173,8 +183,10 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec("sac", "SAC", "dherbench.baselines.algorithms:StatsSAC", False, dict(_CONTINUOUS)),
         AlgoSpec(
             "dqn", "DQN", "dherbench.baselines.algorithms:StatsCompanionDQN", True,
+            # gamma 1.0 and double_q: OpenAI Baselines deepq's defaults, which the companion's
+            # train_dysnake.py keeps (REFERENCE.md); SB3's own DQN: gamma 0.99, no double Q
             dict(
-                learning_rate=1e-3, buffer_size=50_000, batch_size=32, gamma=0.98,
+                learning_rate=1e-3, buffer_size=50_000, batch_size=32, gamma=1.0, double_q=True,
                 exploration_fraction=0.1, exploration_final_eps=0.02, planned_total_steps=200_000,
                 learning_starts=1000, target_update_interval=500, train_freq=1, gradient_steps=1,
                 policy_kwargs={"net_arch": [32, 32]},

@@ -1,7 +1,10 @@
-"""What HER+ and DHER share: rewards and done flags of transitions given new goals.
+"""What HER, HER+ and DHER share: a transition given new goals, its observations, reward and done flag.
 
-Both build raw transitions with new goals; rewards come from the task itself,
-and ``FastHerReplayBuffer._pack`` turns them into the batch SB3 expects.
+Every relabelling path builds raw transitions with new goals through
+``with_goals`` (which rewrites the observation where it holds the goal, through
+the task's ``observation_for_goal``), scores them with the task's own reward
+(``task_rewards``) and marks them done with ``relabelled_dones``;
+``FastHerReplayBuffer._pack`` turns them into the batch SB3 expects.
 """
 
 from __future__ import annotations
@@ -9,20 +12,43 @@ from __future__ import annotations
 import numpy as np
 
 
+def _task(buffer, method: str, *args):
+    """The training task's ``method(*args)``, reached through the buffer's VecEnv (first env)."""
+    return buffer.env.env_method(method, *args, indices=[0])[0]
+
+
+def with_goals(buffer, obs: dict, next_obs: dict, goal: np.ndarray, next_goal: np.ndarray) -> None:
+    """Put ``goal`` / ``next_goal`` in as the desired goals of ``obs`` / ``next_obs`` (in place),
+    with each observation rebuilt for its new goal by the task (identity on the Fetch tasks)."""
+    dtype = obs["desired_goal"].dtype
+    obs["desired_goal"] = np.asarray(goal).astype(dtype, copy=False)
+    next_obs["desired_goal"] = np.asarray(next_goal).astype(dtype, copy=False)
+    for part in (obs, next_obs):
+        rebuilt = _task(buffer, "observation_for_goal", part["observation"], part["desired_goal"])
+        part["observation"] = np.asarray(rebuilt, dtype=part["observation"].dtype)
+
+
 def task_rewards(buffer, next_obs: dict[str, np.ndarray]) -> np.ndarray:
     """The task's own ``compute_reward`` on (next achieved goal, next desired goal)."""
     n = len(next_obs["achieved_goal"])
-    rewards = buffer.env.env_method(
-        "compute_reward", next_obs["achieved_goal"], next_obs["desired_goal"], [{}] * n, indices=[0]
-    )[0]
+    rewards = _task(buffer, "compute_reward", next_obs["achieved_goal"], next_obs["desired_goal"], [{}] * n)
     return np.asarray(rewards, dtype=np.float32)
 
 
-def relabelled_dones(dones: np.ndarray, rewards: np.ndarray, terminal_on_success: bool) -> np.ndarray:
-    """Stored dones; plus, where the task ends on success, a relabelled success ends it too.
+def relabelled_dones(buffer, next_obs: dict[str, np.ndarray], stored_dones: np.ndarray) -> np.ndarray:
+    """Done flags of relabelled or assembled transitions, the same rule for HER, HER+ and DHER.
 
-    Only for the sparse reward, where success is exactly reward 0.
+    On a task whose episodes end on success (``buffer.terminal_on_success``,
+    Dy-Snake) the only true termination is success, so a transition is done
+    exactly when it is a success *for its new goal* (the task's own
+    ``compute_terminated``): reaching the goal is a terminal state of the task,
+    and bootstrapping past it (SB3's HER keeps done = 0 there) would value a
+    success by steps the task never takes; conversely a stored success
+    relabelled with a goal it misses is not terminal. Elsewhere (the Fetch
+    tasks) the stored flags stand (time limits are removed by the caller).
     """
-    if terminal_on_success:
-        return np.maximum(dones, (rewards == 0).astype(dones.dtype))
-    return dones
+    if not buffer.terminal_on_success:
+        return stored_dones
+    n = len(next_obs["achieved_goal"])
+    success = _task(buffer, "compute_terminated", next_obs["achieved_goal"], next_obs["desired_goal"], [{}] * n)
+    return np.asarray(success, dtype=stored_dones.dtype).reshape(stored_dones.shape)

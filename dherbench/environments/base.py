@@ -14,6 +14,15 @@ env API it states, as attributes:
 - ``terminates_on_success``: whether an episode ends when the goal is reached
   (Dy-Snake) or runs to the horizon (the Fetch tasks).
 
+and as a method:
+
+- ``observation_for_goal(observation, desired_goal)``: the observation as it
+  would read with another desired goal, vectorised over a batch. Every
+  relabelling path (HER, HER+, DHER) passes a replaced goal through it, so a
+  relabelled sample never describes a goal its own observation denies.
+  Identity where the observation holds no goal (the Fetch tasks,
+  ``GoalFreeObservation``); Dy-Snake's observation holds the food cell.
+
 ``check_task`` verifies a built env against this contract
 (``tests/test_tasks.py`` walks the registry with it).
 """
@@ -24,8 +33,16 @@ import numbers
 
 HORIZON = 50  # paper and companion code: T = 50
 
-CONTRACT = ("goal_law", "distance_threshold", "horizon", "terminates_on_success", "compute_reward")
+CONTRACT = ("goal_law", "distance_threshold", "horizon", "terminates_on_success", "compute_reward",
+            "observation_for_goal")
 GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
+
+
+class GoalFreeObservation:
+    """Mixin for tasks whose observation holds no goal: ``observation_for_goal`` is the identity."""
+
+    def observation_for_goal(self, observation, desired_goal):
+        return observation
 
 
 def check_horizon(horizon) -> int:

@@ -37,6 +37,13 @@ SNAKE_PRESETS = {
 _MOVES_4 = ((0, -1), (0, 1), (-1, 0), (1, 0))  # up, down, left, right
 _MOVES_5 = ((0, 0),) + _MOVES_4  # the companion code puts a no-op first
 
+# Within one step: "snake_first" (companion code, dygym/envs/snake/snake.py): the snake moves, a catch is
+# checked, and only if there is none the food moves and the catch is checked again. "food_first" (this
+# project before issue 14, which called it the companion's order by mistake): the food moves, then the
+# snake. With 4 actions, food_first keeps the parity of the snake-food L1 distance on every step away
+# from a wall, so about half the starts can only be caught by bumping into a wall (benchmarks/README.md).
+STEP_ORDERS = ("snake_first", "food_first")
+
 CELL_PX = 8
 BACKGROUND = (240, 240, 240)
 GRID_LINE = (210, 210, 210)
@@ -107,6 +114,9 @@ class DySnakeEnv(gym.Env):
         freeze_on_success: stop the food once reached. Kept for uniformity with
             the robotic tasks; Snake ends the episode on success anyway.
         horizon: episode length in steps (truncated there). Paper and companion: 50.
+        step_order: "snake_first" (companion code: the snake moves, the catch is checked,
+            then the food moves and the catch is checked again) or "food_first" (the
+            order this project used before: food, then snake). See ``STEP_ORDERS``.
         render_mode: None or "rgb_array".
     """
 
@@ -128,6 +138,7 @@ class DySnakeEnv(gym.Env):
         distance_threshold: float = 0.0,
         freeze_on_success: bool = True,
         horizon: int = HORIZON,
+        step_order: str = "snake_first",
         render_mode: str | None = None,
     ):
         self.width = _check_grid_size("width", width)
@@ -143,6 +154,9 @@ class DySnakeEnv(gym.Env):
         self.distance_threshold = check_positive("distance_threshold", distance_threshold, allow_zero=True)
         self.freeze_on_success = bool(freeze_on_success)
         self.horizon = check_horizon(horizon)
+        if step_order not in STEP_ORDERS:
+            raise ValueError(f"step_order must be one of {', '.join(STEP_ORDERS)}, got {step_order!r}")
+        self.step_order = step_order
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
@@ -213,10 +227,15 @@ class DySnakeEnv(gym.Env):
     def step(self, action):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be an integer in [0, {self.n_actions - 1}], got {action!r}")
-        # Food first, then snake: the companion code's order.
-        if not (self.freeze_on_success and self._reached):
-            self._food = self._law.forward(self._food, 1)
-        self._snake = np.clip(self._snake + self._moves[int(action)], 0, self._upper)
+        food_moves = not (self.freeze_on_success and self._reached)
+        if self.step_order == "food_first":
+            if food_moves:
+                self._food = self._law.forward(self._food, 1)
+            self._snake = np.clip(self._snake + self._moves[int(action)], 0, self._upper)
+        else:  # snake_first: a catch right after the snake's move stops the food
+            self._snake = np.clip(self._snake + self._moves[int(action)], 0, self._upper)
+            if food_moves and not self._caught():
+                self._food = self._law.forward(self._food, 1)
         obs = self._observe()
         info = self._info(obs)
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
@@ -224,6 +243,22 @@ class DySnakeEnv(gym.Env):
         self._reached = self._reached or terminated
         self._steps += 1
         return obs, reward, terminated, self._steps >= self.horizon, info
+
+    def _caught(self) -> bool:
+        d = goal_distance(self._snake.astype(np.float32), self._food.astype(np.float32), norm="l1")
+        return bool(is_success(d, self.distance_threshold))
+
+    def observation_for_goal(self, observation, desired_goal):
+        """The observation rebuilt for another food cell (vectorised over a batch).
+
+        The observation holds the food cell and snake - food, so a relabelled goal
+        must rewrite both, or the sample describes a food its observation denies.
+        """
+        observation = np.array(observation, copy=True)
+        goal = np.asarray(desired_goal, dtype=observation.dtype)
+        observation[..., 2:4] = goal
+        observation[..., 4:6] = observation[..., 0:2] - goal
+        return observation
 
     def _observe(self) -> dict:
         snake = self._snake.astype(np.float32)

@@ -27,7 +27,7 @@ import numpy as np
 from gymnasium.utils.ezpickle import EzPickle
 
 from ..seam import robotics
-from .base import HORIZON, check_horizon
+from .base import HORIZON, GoalFreeObservation, check_horizon
 from .laws import LineLaw
 from .rewards import check_positive, check_reward_type, goal_distance, is_success, reward_from_distance
 
@@ -107,7 +107,7 @@ class CachedJointUtils:
 _COMPILED_MODELS: dict[tuple, object] = {}  # this process's compiled Fetch models: (xml, width, height) -> MjModel
 
 
-class DynamicGoalMixin:
+class DynamicGoalMixin(GoalFreeObservation):
     """What the three Fetch tasks share: the moving goal, the paper's rewards, success.
 
     Subclasses provide ``_new_law()`` (this episode's law) and ``_start_goal()``.

@@ -122,7 +122,7 @@ class RunConfig:
             "algorithm": {"name": algo.name, "policy": "MultiInputPolicy",
                           "arguments": arguments, "n_envs": algo.n_envs, "normalizer": algo.normalizer,
                           "noise_std": algo.noise_std},
-            "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides)},
+            "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides, spec.name)},
             "schedule": {"epochs": self.epochs, "episodes_per_epoch": self.episodes_per_epoch,
                          "test_episodes": self.test_episodes, "horizon": horizon},
         }
