@@ -209,12 +209,13 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         """Raw transitions: episode i's at (pos_i, env_i), read with episode j's goals at (pos_j, env_j)."""
         obs = {k: v[pos_i, env_i].copy() for k, v in self.observations.items()}
         next_obs = {k: v[pos_i, env_i].copy() for k, v in self.next_observations.items()}
+        stored_goal = next_obs["desired_goal"]
         with_goals(self, obs, next_obs,
                    self.observations["desired_goal"][pos_j, env_j].copy(),  # episode j at q - s
                    self.next_observations["desired_goal"][pos_j, env_j].copy())  # and at q - s + 1
         rewards = task_rewards(self, next_obs)
         dones = self.dones[pos_i, env_i] * (1 - self.timeouts[pos_i, env_i])
-        dones = relabelled_dones(self, next_obs, dones)
+        dones = relabelled_dones(self, next_obs, dones, stored_goal)
         return obs, next_obs, self.actions[pos_i, env_i], rewards, dones
 
     # the companion code's DQN assembly -------------------------------------------

@@ -152,11 +152,12 @@ class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
         else:
             infos = [{} for _ in range(len(batch_indices))]
         new_goals = sb3.sample_her_goals(self, batch_indices, env_indices)
+        stored_goal = next_obs["desired_goal"]
         with_goals(self, obs, next_obs, new_goals, new_goals)
         rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], obs["desired_goal"], infos,
                                       indices=[0])[0].astype(np.float32)
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
-        dones = relabelled_dones(self, next_obs, dones)
+        dones = relabelled_dones(self, next_obs, dones, stored_goal)
         return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones
 
     # packing -------------------------------------------------------------------

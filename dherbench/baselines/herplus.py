@@ -68,8 +68,9 @@ class HerPlusReplayBuffer(FastHerReplayBuffer):
         obs = {key: o[batch_indices, env_indices, :] for key, o in self.observations.items()}
         next_obs = {key: o[batch_indices, env_indices, :] for key, o in self.next_observations.items()}
         goal, next_goal = self.relabelled_goals(batch_indices, env_indices)
+        stored_goal = next_obs["desired_goal"]
         with_goals(self, obs, next_obs, goal, next_goal)
         rewards = task_rewards(self, next_obs)
         dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
-        dones = relabelled_dones(self, next_obs, dones)
+        dones = relabelled_dones(self, next_obs, dones, stored_goal)
         return obs, next_obs, self.actions[batch_indices, env_indices], rewards, dones

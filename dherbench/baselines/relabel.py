@@ -35,20 +35,27 @@ def task_rewards(buffer, next_obs: dict[str, np.ndarray]) -> np.ndarray:
     return np.asarray(rewards, dtype=np.float32)
 
 
-def relabelled_dones(buffer, next_obs: dict[str, np.ndarray], stored_dones: np.ndarray) -> np.ndarray:
+def relabelled_dones(buffer, next_obs: dict[str, np.ndarray], stored_dones: np.ndarray,
+                     stored_goal: np.ndarray) -> np.ndarray:
     """Done flags of relabelled or assembled transitions, the same rule for HER, HER+ and DHER.
 
     On a task whose episodes end on success (``buffer.terminal_on_success``,
-    Dy-Snake) the only true termination is success, so a transition is done
-    exactly when it is a success *for its new goal* (the task's own
-    ``compute_terminated``): reaching the goal is a terminal state of the task,
-    and bootstrapping past it (SB3's HER keeps done = 0 there) would value a
-    success by steps the task never takes; conversely a stored success
-    relabelled with a goal it misses is not terminal. Elsewhere (the Fetch
-    tasks) the stored flags stand (time limits are removed by the caller).
+    Dy-Snake) a transition is done when it is a success *for its new goal*
+    (the task's own ``compute_terminated``): reaching the goal is a terminal
+    state of the task, and bootstrapping past it (SB3's HER keeps done = 0
+    there) would value a success by steps the task never takes. A stored
+    success read with a goal it misses is not terminal; a stored end that was
+    no success (a time limit the buffer keeps as terminal, with
+    ``handle_timeout_termination=False``) stays one. ``stored_goal`` is the next
+    desired goal the transition was stored with. Elsewhere (the Fetch tasks)
+    the stored flags stand (time limits are removed by the caller).
     """
     if not buffer.terminal_on_success:
         return stored_dones
     n = len(next_obs["achieved_goal"])
-    success = _task(buffer, "compute_terminated", next_obs["achieved_goal"], next_obs["desired_goal"], [{}] * n)
-    return np.asarray(success, dtype=stored_dones.dtype).reshape(stored_dones.shape)
+    achieved = next_obs["achieved_goal"]
+    new = _task(buffer, "compute_terminated", achieved, next_obs["desired_goal"], [{}] * n)
+    old = _task(buffer, "compute_terminated", achieved, stored_goal, [{}] * n)
+    other_end = np.asarray(stored_dones).reshape(-1) * (1 - np.asarray(old, dtype=np.float64))
+    dones = np.maximum(np.asarray(new, dtype=np.float64), other_end)
+    return dones.astype(stored_dones.dtype).reshape(stored_dones.shape)
