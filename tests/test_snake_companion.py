@@ -365,3 +365,16 @@ def test_double_q_target_uses_the_online_argmax_valued_by_the_target_net():
         sb3_target = data.rewards + (1 - data.dones) * 0.9 * q_target(data.next_observations).max(1, keepdim=True)[0]
         sb3_loss = F.smooth_l1_loss(q_net(data.observations).gather(1, data.actions.long()), sb3_target).item()
     assert sb3_loss != expected
+
+
+# schedule -------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("grid", ["snake", "herplus"])
+def test_snake_grids_run_the_companions_budget_and_smoke_stays_short(grid):
+    from dherbench.experiment.grid import expand, load_grid
+
+    full = expand(load_grid(grid))[0]
+    assert (full.epochs, full.episodes_per_epoch, full.test_episodes) == (200, 20, 10)
+    effective = full.resolved().effective()
+    assert effective["algorithm"]["arguments"]["planned_total_steps"] == 200_000
+    smoke = expand(load_grid(grid), smoke=True)[0]
+    assert smoke.epochs * smoke.episodes_per_epoch <= 20
