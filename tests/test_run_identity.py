@@ -100,7 +100,7 @@ def test_config_json_holds_the_effective_configuration_and_provenance(tmp_path):
     saved = store.read_json(store.run_dir(tmp_path, config.run_id) / store.CONFIG)
     assert config_hash(saved["effective"]) == saved["run_id"] == config.run_id
     assert saved["effective"] == canonical(config.resolved().effective())
-    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 0.98
+    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0  # DQN on Dy-Snake: Baselines deepq's gamma (issue 14)
     provenance = saved["provenance"]
     import dherbench
 

@@ -159,7 +159,7 @@ def test_seeded_steering_reaches_food_within_time_limit():
         obs, _ = env.reset(seed=seed)
         for _ in range(50):
             (sx, sy), (fx, fy) = obs["achieved_goal"], obs["desired_goal"]
-            next_fy = (fy + 1) % 20  # the food moves before the snake
+            next_fy = (fy + 1) % 20  # aim at its next cell (under either step order a catch is possible there)
             if sx != fx:
                 action = right if fx > sx else left
             elif next_fy == sy + 1:

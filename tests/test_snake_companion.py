@@ -83,6 +83,24 @@ def test_food_first_never_closes_an_odd_distance_away_from_walls():
     assert any(caught)
 
 
+def test_food_first_is_the_old_step():
+    """The old order by name computes what the task computed before: food, then snake."""
+    env = DySnakeEnv(step_order="food_first")
+    rng = np.random.default_rng(2)
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(50):
+            action = int(rng.integers(4))
+            food = env.goal_law.forward(env._food, 1)
+            snake = np.clip(env._snake + env._moves[action], 0, env._upper)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            np.testing.assert_array_equal(obs["desired_goal"], food)
+            np.testing.assert_array_equal(obs["achieved_goal"], snake)
+            assert terminated == bool(np.array_equal(food, snake)) and reward == (0.0 if terminated else -1.0)
+            if terminated or truncated:
+                break
+
+
 def test_bad_step_order_is_a_one_line_error():
     with pytest.raises(ValueError, match="step_order must be one of snake_first, food_first"):
         DySnakeEnv(step_order="snake")
@@ -372,9 +390,9 @@ def test_double_q_target_uses_the_online_argmax_valued_by_the_target_net():
 def test_snake_grids_run_the_companions_budget_and_smoke_stays_short(grid):
     from dherbench.experiment.grid import expand, load_grid
 
-    full = expand(load_grid(grid))[0]
+    full = expand(load_grid(grid))[0][0]
     assert (full.epochs, full.episodes_per_epoch, full.test_episodes) == (200, 20, 10)
     effective = full.resolved().effective()
     assert effective["algorithm"]["arguments"]["planned_total_steps"] == 200_000
-    smoke = expand(load_grid(grid), smoke=True)[0]
+    smoke = expand(load_grid(grid), smoke=True)[0][0]
     assert smoke.epochs * smoke.episodes_per_epoch <= 20

@@ -1,8 +1,13 @@
 """SB3's ``HerReplayBuffer`` with the same samples, drawn faster (exact optimisations only).
 
-Every change here leaves the sampled batch bit-for-bit what stock
-``HerReplayBuffer.sample`` returns under the same ``np.random`` state
-(``tests/test_exactness.py`` checks it against stock SB3 as the oracle):
+On a task whose observation holds no goal and whose episodes run to the
+horizon (the Fetch tasks), every change here leaves the sampled batch
+bit-for-bit what stock ``HerReplayBuffer.sample`` returns under the same
+``np.random`` state (``tests/test_exactness.py`` checks it against stock SB3 as
+the oracle). Where the observation holds the goal or a success ends the
+episode (Dy-Snake), the virtual part departs from stock on purpose: its
+observations are rebuilt for the new goal and a relabelled success is done
+(``relabel``). The exact speed-ups:
 
 - **valid indices cached.** Stock ``sample`` runs ``np.flatnonzero(ep_length > 0)``
   over the whole ``(buffer_size, n_envs)`` array for every batch: O(buffer) per
