@@ -71,9 +71,10 @@ REPLAYS: dict[str, Replay] = {
 # A task's own choices for a replay buffer's options, by (task, replay key): between the method's
 # options and the run's overrides, so they show in the effective configuration and the id.
 # Dy-Snake: the companion code's DQN assembly of DHER experience (dqn_dher/dher_sample.py).
-# Dy-Snake is trained with the companion's DQN (OpenAI Baselines deepq), which stores the time
-# limit's done as terminal; with its gamma = 1.0, bootstrapping past the time limit (SB3's default)
-# has no bound (measured: mean Q -140 and falling after 75 epochs, issue 14).
+# Dy-Snake is trained with the companion's DQN (OpenAI Baselines deepq, dher_deepq.py), which
+# stores gym's time-limit done as terminal (SB3 bootstraps past it). Measured with gamma = 1.0
+# (issue 14): plain DQN's mean max-Q falls about 1 per target update either way (-140 after 75
+# epochs bootstrapping past the limit; -225 after 123 epochs with it terminal).
 _BASELINES_DEEPQ_TIMEOUTS = {"handle_timeout_termination": False}
 TASK_REPLAY_OPTIONS: dict[tuple[str, str], dict] = {
     ("dy-snake", "plain"): dict(_BASELINES_DEEPQ_TIMEOUTS),
