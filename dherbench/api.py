@@ -68,8 +68,22 @@ def sb3_replay(method: str, env: Any, *, seed: int | None = None, **options: Any
     spec = get_method(method)
     facts = {"distance_threshold": float(_env_attr(env, "distance_threshold", 0.01)),
              "terminal_on_success": bool(_env_attr(env, "terminates_on_success", False)), "seed": seed}
+    task = _our_task(env)
     return {"replay_buffer_class": REPLAYS[spec.replay].cls,
-            "replay_buffer_kwargs": replay_options(spec, facts, options)}
+            "replay_buffer_kwargs": replay_options(spec, facts, options, task.replay_defaults if task else None)}
+
+
+def _our_task(env: Any):
+    """The dherbench task ``env`` is (its TaskSpec, for the task's own replay defaults), or None."""
+    from .environments import TASKS
+
+    if env is None:
+        return None
+    if hasattr(env, "get_attr") and hasattr(env, "num_envs"):  # an SB3 VecEnv
+        cls = type(env.unwrapped.envs[0].unwrapped) if hasattr(env.unwrapped, "envs") else None
+    else:
+        cls = type(getattr(env, "unwrapped", env))
+    return next((spec for spec in TASKS.values() if spec.env_class is cls), None)
 
 
 def _env_attr(env: Any, name: str, default: Any) -> Any:

@@ -177,3 +177,17 @@ def test_sb3_replay_plugs_into_stock_sb3_algorithms(algo, task, method):
     model.learn(total_timesteps=200)
     assert type(model.replay_buffer).__name__ == {"dher": "DHERReplayBuffer", "herplus": "HerPlusReplayBuffer"}[method]
     assert model.replay_buffer.size() > 0
+
+
+def test_sb3_replay_takes_the_tasks_own_replay_defaults():
+    """On Dy-Snake the buffer is built as `dherbench train` builds it: the companion's DQN assembly."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import dherbench
+    from dherbench.environments import make_env
+
+    env = make_env("dy-snake")
+    for given in (env, DummyVecEnv([lambda: make_env("dy-snake")])):
+        kwargs = dherbench.sb3_replay("dher", given)["replay_buffer_kwargs"]
+        assert kwargs["assembly"] == "companion" and kwargs["handle_timeout_termination"] is False
+    assert dherbench.sb3_replay("dher", make_env("dy-reaching"))["replay_buffer_kwargs"]["assembly"] == "algorithm1"

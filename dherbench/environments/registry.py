@@ -35,6 +35,9 @@ class TaskSpec:
     max_velocity: float | None  # largest velocity whose path fits with goal_start="ours"; None: any
     render_kwargs: dict = field(default_factory=dict)  # constructor arguments for a rendered env ("{size}": pixels)
     grid_env_kwargs: bool = True  # do a grid's shared task parameters apply to this task?
+    # the task's own choices for replay-buffer options, by replay key (between the method's and the
+    # run's overrides, so they show in the effective configuration and the id)
+    replay_defaults: dict = field(default_factory=dict)
 
     @property
     def entry_point(self) -> str:
@@ -65,6 +68,15 @@ class TaskSpec:
 
 _FETCH_RENDER = {"width": "{size}", "height": "{size}", "default_camera_config": FETCH_CAMERA}
 
+# Dy-Snake is trained with the companion's DQN (OpenAI Baselines deepq, dher_deepq.py), which stores
+# gym's time-limit done as terminal (SB3 bootstraps past it); its DHER assembles experience as the
+# companion's DQN version does (dqn_dher/dher_sample.py). Measured with gamma = 1.0 (issue 14):
+# plain DQN's mean max-Q falls about 1 per target update either way (-140 after 75 epochs
+# bootstrapping past the limit; -225 after 123 epochs with it terminal).
+_DEEPQ_TIMEOUTS = {"handle_timeout_termination": False}
+_SNAKE_REPLAY = {"plain": _DEEPQ_TIMEOUTS, "her": _DEEPQ_TIMEOUTS, "herplus": _DEEPQ_TIMEOUTS,
+                 "dher": {**_DEEPQ_TIMEOUTS, "assembly": "companion"}}
+
 TASKS: dict[str, TaskSpec] = {
     spec.name: spec
     for spec in (
@@ -75,7 +87,7 @@ TASKS: dict[str, TaskSpec] = {
         TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", "ddpg", True,
                  max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER),
         TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", "dqn", False, None,
-                 grid_env_kwargs=False),
+                 grid_env_kwargs=False, replay_defaults=_SNAKE_REPLAY),
     )
 }
 

@@ -124,7 +124,8 @@ class RunConfig:
                           "arguments": arguments, "n_envs": algo.n_envs,
                           "normalizer": learner.normalizer_arguments(algo, learner_overrides),
                           "noise_std": algo.noise_std},
-            "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides)},
+            "replay": {"name": method.replay, "options": replay_options(method, facts, replay_overrides,
+                                                                            spec.replay_defaults)},
             "schedule": {"epochs": self.epochs, "episodes_per_epoch": self.episodes_per_epoch,
                          "test_episodes": self.test_episodes, "horizon": horizon},
         }
