@@ -57,6 +57,9 @@ def _schedule_key(config: dict) -> str:
     shared["task"] = task
     hyper = config.get("hyperparameters", {}) if isinstance(config.get("hyperparameters"), dict) else {}
     shared["replay_overrides"] = {k: v for k, v in hyper.items() if k.startswith("replay.")}
+    # the request's own fields, for the report's schedule line (they add nothing to the comparison)
+    shared.update({k: config.get(k) for k in ("algo", "epochs", "episodes_per_epoch", "test_episodes",
+                                              "hyperparameters", "env_kwargs")})
     return json.dumps(shared, sort_keys=True, default=str)
 
 

@@ -155,6 +155,9 @@ class RunConfig:
             for k, v in stored.items():
                 if k in current and v != current[k] and not (section == "task" and k in RUN_LEVEL_TASK_PARAMETERS):
                     (env if prefix is None else hyper)[k if prefix is None else prefix + k] = v
+        stored, current = effective.get("learner", {}), today.get("learner", {})  # run-level learner settings
+        unknown += [f"learner.{k}" for k in set(stored) ^ set(current)]
+        hyper.update({k: v for k, v in stored.items() if k in current and v != current[k]})
         if unknown:
             raise ValueError(f"today's code cannot express {', '.join(sorted(unknown))} of run {saved.get('run_id')}")
         request = replace(base, hyperparameters=tuple(sorted(hyper.items())), env_kwargs=tuple(sorted(env.items())))
