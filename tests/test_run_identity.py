@@ -303,3 +303,32 @@ def test_only_the_store_spells_the_run_folder_layout():
         code = "\n".join(line for line in path.read_text().splitlines() if not line.lstrip().startswith("#"))
         for name in names:
             assert f'"{name}"' not in code and f"'{name}'" not in code, f"{path.relative_to(package)} spells {name}"
+
+
+@pytest.mark.parametrize("task, method", [("dy-reaching", "dher"), ("dy-circling", "her"), ("dy-snake", "plain")])
+def test_a_configuration_stored_before_settings_were_added_translates_to_todays(task, method, tmp_path):
+    """Issues 13 and 14 added settings; a run stored before them is re-keyed at their earlier values."""
+    from dherbench.experiment.migrate import migrate_folder, translate
+
+    earlier = {"dy-snake": dict(env_kwargs=(("step_order", "food_first"),), hyperparameters=(("double_q", False),))
+               }.get(task, dict(env_kwargs=(("freeze", "permanent"), ("goal_start", "ours")),
+                                hyperparameters=(("normalizer", "vecnormalize"),)))
+    today = RunConfig(task, method, epochs=2, **earlier).resolved()
+    legacy = json.loads(json.dumps(canonical(today.effective())))  # as the code before the settings wrote it
+    if task == "dy-snake":
+        del legacy["task"]["parameters"]["step_order"], legacy["algorithm"]["arguments"]["double_q"]
+    else:
+        del legacy["learner"], legacy["algorithm"]["arguments"]["next_goal"], legacy["task"]["parameters"]["goal_start"]
+        legacy["task"]["parameters"]["freeze_on_success"] = legacy["task"]["parameters"].pop("freeze") == "permanent"
+        for key in ("assembly", "segment_length", "segments_per_batch"):
+            legacy["replay"]["options"].pop(key, None)
+    assert translate(legacy) == canonical(today.effective())
+    old_id = config_hash(legacy)
+    folder = store.run_dir(tmp_path, old_id)
+    store.write_json(folder / store.CONFIG, {"run_id": old_id, **today.to_dict(), "effective": legacy})
+    store.write_metrics(folder / store.METRICS, [{"run_id": old_id, "epoch": 0}])
+    (m,) = migrate_folder(tmp_path)
+    assert m.action == "moved" and m.new_id == today.run_id
+    saved = store.read_json(store.run_dir(tmp_path, today.run_id) / store.CONFIG)
+    assert saved["provenance"]["translated_from"]["run_id"] == old_id
+    assert RunConfig.reproducing(saved).run_id == today.run_id

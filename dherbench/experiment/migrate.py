@@ -16,6 +16,13 @@ Per run: metrics (their run_id column), the checkpoint's rows if a partial run
 has one, and config.json (request, effective configuration, provenance saying
 where it came from) are rewritten in place, atomically each, then the folder
 is renamed. A run killed half-way is completed by the next migration.
+
+A run already keyed by the current rule whose configuration predates a setting
+added since (``ADDED_SETTINGS``: e.g. issue 13's ``goal_start``) is translated:
+the setting is added at the value that computes what the code computed before
+it existed, and the run is re-keyed if today's code reproduces the result
+exactly; otherwise it is left as it is and named (its own config still says what
+it computed; today's code just cannot compute it again).
 """
 
 from __future__ import annotations
@@ -74,7 +81,7 @@ def migrate_run(folder: Path, dry_run: bool = False) -> Migration:
         if new_id != config.get("run_id"):
             return Migration(folder, name, new_id, "refused", "config.json's run_id is not its effective hash")
         if new_id == name:
-            return Migration(folder, name, new_id, "current")
+            return translate_run(folder, dry_run)
         return _move(folder, new_id, dry_run, "completed an interrupted move")
     legacy = legacy_run_id(config)
     if legacy != name or config.get("run_id", name) != name:
@@ -137,3 +144,81 @@ def _rekey_checkpoint(path: Path, run_id: str) -> None:
     for row in state.get("rows", []):
         row["run_id"] = run_id
     store.atomic_write(path, lambda tmp: tmp.write_bytes(pickle.dumps(state, protocol=5)))
+
+
+# Settings added to the code after runs were stored, and the value of each that computes what the code
+# computed before the setting existed (each equivalence is held by a test of the change that added it:
+# tests/test_companion_settings.py, tests/test_snake_companion.py). A stored configuration without
+# the setting is translated by adding that value; the run is then re-keyed only if today's code
+# reproduces the translated configuration exactly (``RunConfig.reproducing``). Keys: (section, key).
+FETCH = ("dy-reaching", "dy-circling", "dy-pushing")
+ADDED_SETTINGS = (
+    # (tasks, replay names or None for any, section, key, the value that gives the earlier computation)
+    (FETCH, None, ("algorithm", "arguments"), "next_goal", "next"),  # the stored g_{t+1}, as before issue 13
+    (FETCH, None, ("task", "parameters"), "goal_start", "ours"),  # the fitted paths, before issue 13
+    (FETCH, ("dher",), ("replay", "options"), "assembly", "algorithm1"),  # before issue 14
+    (FETCH, ("dher",), ("replay", "options"), "segment_length", 8),  # unused by algorithm1
+    (FETCH, ("dher",), ("replay", "options"), "segments_per_batch", None),  # unused by algorithm1
+    (("dy-snake",), ("plain",), ("task", "parameters"), "step_order", "food_first"),  # before issue 14
+    (("dy-snake",), ("plain",), ("algorithm", "arguments"), "double_q", False),  # SB3's own target
+)
+# A setting that replaced another: the old key's value -> the new key's value.
+RENAMED_SETTINGS = (
+    (FETCH, ("task", "parameters"), "freeze_on_success", "freeze", {True: "permanent", False: "off"}),
+)
+# The learner section (issue 13) did not exist: the runs before it saw the live goal through VecNormalize.
+EARLIER_LEARNER = {"goal_view": "live", "normalizer": "vecnormalize"}
+# Changes made without a setting that restores the earlier computation: such runs cannot be re-keyed.
+CHANGED_WITHOUT_A_SETTING = (
+    (("dy-snake",), ("her", "herplus", "dher"), "issue 14 changed Dy-Snake's relabelling (observation_for_goal, "
+     "the done rule) with no setting that restores it"),
+)
+
+
+def translate(effective: dict) -> dict:
+    """A stored effective configuration in today's settings (a copy), per the tables above."""
+    out = json.loads(json.dumps(effective))
+    task, replay = out["task"]["name"], out["replay"]["name"]
+    for tasks, replays, (section, key), name, value in ADDED_SETTINGS:
+        if task in tasks and (replays is None or replay in replays):
+            out[section][key].setdefault(name, value)
+    for tasks, (section, key), old, new, mapping in RENAMED_SETTINGS:
+        block = out[section][key]
+        if task in tasks and old in block and new not in block and block[old] in mapping:
+            block[new] = mapping[block.pop(old)]
+    if task in FETCH and "learner" not in out:
+        out["learner"] = dict(EARLIER_LEARNER)
+    return out
+
+
+def translate_run(folder: Path, dry_run: bool = False) -> Migration:
+    """Re-key a run whose configuration predates settings today's code has, if today's code reproduces it."""
+    name = folder.name
+    saved = store.read_json(folder / store.CONFIG)
+    try:
+        RunConfig.reproducing(saved)
+        return Migration(folder, name, name, "current")
+    except ValueError:
+        pass
+    task, replay = saved["effective"]["task"]["name"], saved["effective"]["replay"]["name"]
+    for tasks, replays, reason in CHANGED_WITHOUT_A_SETTING:
+        if task in tasks and replay in replays:
+            return Migration(folder, name, None, "refused", f"today's code cannot compute it again: {reason}")
+    translated = {**saved, "effective": translate(saved["effective"])}
+    new_id = config_hash(translated["effective"])
+    translated["run_id"] = new_id
+    try:
+        request = RunConfig.reproducing(translated)
+    except ValueError as error:
+        return Migration(folder, name, None, "refused", str(error))
+    if (folder.parent / new_id).exists():
+        return Migration(folder, name, new_id, "refused", f"{folder.parent / new_id} exists: the same run is stored twice")
+    if dry_run:
+        return Migration(folder, name, new_id, "would move", "settings added since, at their earlier values")
+    _rekey_metrics(folder / store.METRICS, new_id)
+    _rekey_checkpoint(folder / store.CHECKPOINT, new_id)
+    provenance_ = dict(saved.get("provenance", {}))
+    provenance_["translated_from"] = {"run_id": name, "effective": saved["effective"], "by": provenance()}
+    store.write_json(folder / store.CONFIG, {"run_id": new_id, **request.to_dict(),
+                                             "effective": translated["effective"], "provenance": provenance_})
+    return _move(folder, new_id, dry_run, "settings added since, at their earlier values")
