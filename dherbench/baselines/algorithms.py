@@ -226,7 +226,7 @@ class CompanionDQN(DQN):
         if not self.double_q:
             return super().train(gradient_steps, batch_size)
         self.policy.set_training_mode(True)
-        self._update_learning_rate(self.policy.optimizer)
+        sb3.update_learning_rate(self, self.policy.optimizer)
         losses = []
         for _ in range(gradient_steps):
             data = self.replay_buffer.sample(batch_size, env=sb3.vec_normalize_env(self))
