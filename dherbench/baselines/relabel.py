@@ -23,9 +23,20 @@ def with_goals(buffer, obs: dict, next_obs: dict, goal: np.ndarray, next_goal: n
     dtype = obs["desired_goal"].dtype
     obs["desired_goal"] = np.asarray(goal).astype(dtype, copy=False)
     next_obs["desired_goal"] = np.asarray(next_goal).astype(dtype, copy=False)
+    if not _has_observation_hook(buffer):  # a goal env without the hook (stock Fetch): no goal in its observation
+        return
     for part in (obs, next_obs):
         rebuilt = _task(buffer, "observation_for_goal", part["observation"], part["desired_goal"])
         part["observation"] = np.asarray(rebuilt, dtype=part["observation"].dtype)
+
+
+def _has_observation_hook(buffer) -> bool:
+    """Whether the training task states how its observation depends on the goal (every dherbench task does;
+    other goal environments, e.g. gymnasium-robotics' Fetch tasks, keep the goal out of the observation)."""
+    known = getattr(buffer, "_observation_hook", None)
+    if known is None:
+        known = buffer._observation_hook = bool(buffer.env.has_attr("observation_for_goal"))
+    return known
 
 
 def task_rewards(buffer, next_obs: dict[str, np.ndarray]) -> np.ndarray:
