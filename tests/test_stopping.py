@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from dherbench.experiment import store
+
 REPO = Path(__file__).resolve().parents[1]
 GRID = """tasks = ["dy-reaching"]
 methods = ["plain", "her", "dher"]
@@ -64,7 +66,8 @@ def _wait_for(predicate, timeout: float, what: str):
 
 
 def _first_checkpoint(root: Path) -> bool:
-    return any((root / "r" / "runs").glob("*/checkpoint.pkl"))
+    """An epoch is finished and stored: its checkpoint, then its metrics (train writes them in that order)."""
+    return any((root / "r" / "runs").glob(f"*/{store.METRICS}"))
 
 
 def _stop_group(proc):
