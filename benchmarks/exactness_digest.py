@@ -30,7 +30,7 @@ from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
 from dherbench.experiment.train import train
 
-DROPPED = {"train_s", "wall_s", "checkpoint_s", "run_id"}
+DROPPED = {*store.TIMING_COLUMNS, "run_id"}
 CONFIGS = [dict(task="dy-reaching", method=m, velocity=0.011) for m in ("plain", "her", "dher", "herplus", "dense",
                                                                         "dense2")] + [
     dict(task="dy-circling", method="dher", velocity=0.011),

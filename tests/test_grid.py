@@ -21,7 +21,7 @@ from dherbench.experiment.grid import available_grids, expand, load_grid
 from dherbench.experiment.launchers import launch
 from dherbench.experiment.runner import run_one, run_state
 
-TIMING = ["wall_s", "train_s", "checkpoint_s"]
+TIMING = list(store.TIMING_COLUMNS)
 
 
 def tiny(method="her", seed=0, epochs=3, **kwargs):

@@ -17,7 +17,7 @@ from dherbench.experiment.train import train
 COLUMNS = [
     "run_id", "task", "method", "algo", "velocity", "seed", "epoch", "episodes", "env_steps", "updates",
     "test_success_rate", "train_success_rate", "test_final_distance", "critic_loss", "actor_loss", "q_mean",
-    "dher_matches", "dher_assembled_fraction", "wall_s",
+    "dher_matches", "dher_assembled_fraction", "wall_s", "cpu_s",
 ]
 
 
@@ -42,7 +42,7 @@ def test_every_method_runs_on_every_task(task, method, tmp_path):
 
 @pytest.mark.parametrize("task, method", [("dy-reaching", "dher"), ("dy-snake", "dher"), ("dy-circling", "herplus")])
 def test_same_seed_same_metrics(task, method, tmp_path):
-    timing = {"wall_s", "train_s", "checkpoint_s"}
+    timing = set(store.TIMING_COLUMNS)
     a = [{k: v for k, v in r.items() if k not in timing} for r in train(_tiny(task, method, epochs=2), tmp_path / "a")]
     b = [{k: v for k, v in r.items() if k not in timing} for r in train(_tiny(task, method, epochs=2), tmp_path / "b")]
     assert pd.DataFrame(a).equals(pd.DataFrame(b))

@@ -1,9 +1,12 @@
 """A grid's plan: how many runs, how many done, and the CPU time left.
 
-The estimate comes from measured speed: seconds per training episode (test
-episodes included) in the runs already stored under the same results folder,
-per task and algorithm; where none exist yet, the fallbacks below, measured
-on the development machine (2-core x86_64, one torch thread per run).
+The estimate adds up measured CPU time (``cpu_s``, each epoch's process CPU
+seconds) per training episode of the runs already stored under the same
+results folder: per (task, algorithm, method) where such runs exist, else per
+(task, algorithm), else the fallbacks below. Wall time is not used: two runs
+that share a core each take twice the wall time for the same CPU time, so
+wall-time plans overstate the work by whatever else was running (epochs
+stored before ``cpu_s`` was recorded have only wall time and are left out).
 """
 
 from __future__ import annotations
@@ -11,35 +14,55 @@ from __future__ import annotations
 from collections import Counter, defaultdict
 from pathlib import Path
 
-import pandas as pd
+import pyarrow.parquet as pq
 
 from . import store
 from .config import RunConfig
 from .inventory import safe_state
 from .runner import RunState
 
-# Seconds per training episode (test episodes and checkpoints included), measured on the
-# development machine with 2 runs sharing its 2 cores: DDPG on Dy-Reaching 0.65..1.1 s
-# (10-epoch runs of DHER, HER, DDPG), DQN on Dy-Snake 0.15 s. TD3 and SAC were not
-# measured and are assumed to cost what DDPG does.
-FALLBACK_S_PER_EPISODE = {"ddpg": 0.9, "td3": 0.9, "sac": 0.9, "dqn": 0.15}
+# CPU seconds per training episode (its share of the test episodes and checkpoints included) where no
+# stored run has measured it. DDPG: 28-31 s per epoch of 100 training and 20 test episodes on an idle
+# core of the development machine (2-core x86_64, one torch thread), on all three Fetch tasks and for
+# HER and DHER alike. DQN on Dy-Snake: the fastest committed Dy-Snake runs' wall time per episode
+# (0.11-0.19 s), whose episodes shorten as the snake learns. TD3 and SAC were not measured and are
+# assumed to cost what DDPG does.
+FALLBACK_S_PER_EPISODE = {"ddpg": 0.30, "td3": 0.30, "sac": 0.30, "dqn": 0.15}
+_SPEED_COLUMNS = ("task", "algo", "method", "episodes", "cpu_s")
 
 
-def measured_speed(out: str | Path) -> dict[tuple[str, str], float]:
-    """(task, algo) -> seconds per training episode over every stored epoch."""
-    totals: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0])
+def measured_speed(out: str | Path) -> dict[tuple, float]:
+    """CPU seconds per training episode over every stored epoch that recorded its CPU time.
+
+    Keys: (task, algo, method) and (task, algo), the second pooling the methods.
+    """
+    totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
     for metrics in Path(out, store.RUNS).glob(f"*/{store.METRICS}"):
         try:
-            frame = pd.read_parquet(metrics, columns=["task", "algo", "wall_s", "episodes"])
+            table = pq.read_table(metrics)
+            if not set(_SPEED_COLUMNS) <= set(table.column_names) or table.num_rows == 0:
+                continue
+            columns = {c: table.column(c).to_pylist() for c in _SPEED_COLUMNS}
         except Exception:
             continue
-        if frame.empty:
-            continue
-        per_epoch = frame["episodes"].diff().fillna(frame["episodes"].iloc[0])
-        key = (frame["task"].iloc[0], frame["algo"].iloc[0])
-        totals[key][0] += float(frame["wall_s"].sum())
-        totals[key][1] += float(per_epoch.sum())
+        episodes, cpu = columns["episodes"], columns["cpu_s"]
+        key = (columns["task"][0], columns["algo"][0], columns["method"][0])
+        for i, seconds in enumerate(cpu):
+            if seconds is None or episodes[i] is None:
+                continue
+            n = episodes[i] - (episodes[i - 1] if i > 0 and episodes[i - 1] is not None else 0)
+            for k in (key, key[:2]):
+                totals[k][0] += float(seconds)
+                totals[k][1] += float(n)
     return {k: s / n for k, (s, n) in totals.items() if n > 0}
+
+
+def seconds_per_episode(speed: dict[tuple, float], config: RunConfig) -> float:
+    """The most specific measured speed for this run, else the algorithm's fallback."""
+    for key in ((config.task, config.algo, config.method), (config.task, config.algo)):
+        if key in speed:
+            return speed[key]
+    return FALLBACK_S_PER_EPISODE[config.algo]
 
 
 def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, float]:
@@ -50,8 +73,7 @@ def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Cou
     for config, state in zip(configs, states):
         if state.state == "done":
             continue
-        per_episode = speed.get((config.task, config.algo), FALLBACK_S_PER_EPISODE[config.algo])
-        left += (config.epochs - state.epochs_done) * config.episodes_per_epoch * per_episode
+        left += (config.epochs - state.epochs_done) * config.episodes_per_epoch * seconds_per_episode(speed, config)
     return states, Counter(s.state for s in states), left
 
 

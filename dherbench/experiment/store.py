@@ -70,9 +70,10 @@ METRICS_SCHEMA = pa.schema([
     ("wall_s", pa.float64()),
     ("n_envs", pa.int64()),
     ("checkpoint_s", pa.float64()),
+    ("cpu_s", pa.float64()),  # this process's CPU seconds for the epoch: training, test and checkpoint
 ])
 METRIC_DEFAULTS = {"dher_matches": 0, "dher_matches_found": 0, "dher_assembled_fraction": 0.0}
-TIMING_COLUMNS = ("train_s", "wall_s", "checkpoint_s")  # what differs between two runs of one configuration
+TIMING_COLUMNS = ("train_s", "wall_s", "checkpoint_s", "cpu_s")  # what differs between two runs of one configuration
 
 
 def run_dir(out: str | Path, run_id: str) -> Path:
@@ -135,10 +136,17 @@ def write_metrics(path: Path, rows: list[dict]) -> None:
 
 
 def metrics_summary(path: Path) -> tuple[int, float]:
-    """(epochs stored, sum of their wall_s) without pandas; raises if the file is unreadable."""
+    """(epochs stored, their CPU seconds) without pandas; raises if the file is unreadable.
+
+    An epoch stored before ``cpu_s`` was recorded counts its ``wall_s`` instead (an upper bound).
+    """
     table = pq.read_table(path)
-    wall = table.column("wall_s").to_pylist() if "wall_s" in table.column_names else []
-    return table.num_rows, float(sum(v for v in wall if v is not None))
+
+    def column(name: str) -> list:
+        return table.column(name).to_pylist() if name in table.column_names else [None] * table.num_rows
+
+    seconds = [cpu if cpu is not None else wall for cpu, wall in zip(column("cpu_s"), column("wall_s"))]
+    return table.num_rows, float(sum(v for v in seconds if v is not None))
 
 
 def read_metrics(path: Path):

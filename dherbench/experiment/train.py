@@ -248,11 +248,14 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
         rows, first = list(state["rows"]), state["epoch"] + 1
         store.write_metrics(folder / store.METRICS, rows)
     for epoch in range(first, config.epochs):
+        cpu_start = time.process_time()
         begin_epoch(run, epoch)
         rows.append(train_epoch(run, epoch))
         start = time.perf_counter()
         checkpoint.save(run, epoch, rows, folder)
         rows[-1]["checkpoint_s"] = time.perf_counter() - start
+        # CPU time, not wall time, is what a plan can add up: wall time grows with whatever shares the core
+        rows[-1]["cpu_s"] = time.process_time() - cpu_start
         store.write_metrics(folder / store.METRICS, rows)
         if on_epoch is not None:
             on_epoch(rows[-1])

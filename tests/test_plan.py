@@ -1,0 +1,58 @@
+"""The plan's CPU estimate: added up from measured CPU time, not from wall time that other work inflated."""
+
+from __future__ import annotations
+
+import pytest
+
+from dherbench.experiment import plan, store
+from dherbench.experiment.config import RunConfig
+
+
+def _store_run(out, config: RunConfig, epochs: int, cpu_s: float | None, wall_s: float) -> None:
+    rows = [{"run_id": config.run_id, "task": config.task, "method": config.method, "algo": config.algo,
+             "epoch": e, "episodes": (e + 1) * config.episodes_per_epoch, "cpu_s": cpu_s, "wall_s": wall_s}
+            for e in range(epochs)]
+    store.write_metrics(store.run_dir(out, config.run_id) / store.METRICS, rows)
+
+
+def _config(method="her", seed=0, task="dy-reaching"):
+    return RunConfig(task, method, seed=seed, epochs=10).resolved()
+
+
+def test_speed_comes_from_cpu_time_and_ignores_wall_time(tmp_path):
+    # two runs that shared a core: wall time twice the CPU time
+    _store_run(tmp_path, _config(seed=0), epochs=4, cpu_s=30.0, wall_s=60.0)
+    speed = plan.measured_speed(tmp_path)
+    assert speed[("dy-reaching", "ddpg", "her")] == pytest.approx(0.30)
+    assert speed[("dy-reaching", "ddpg")] == pytest.approx(0.30)
+
+
+def test_epochs_without_cpu_time_are_left_out_and_the_fallback_applies(tmp_path):
+    _store_run(tmp_path, _config(seed=0), epochs=4, cpu_s=None, wall_s=90.0)
+    assert plan.measured_speed(tmp_path) == {}
+    todo = _config(seed=1)
+    _, _, left = plan.plan([todo], tmp_path)
+    assert left == pytest.approx(10 * 100 * plan.FALLBACK_S_PER_EPISODE["ddpg"])
+
+
+def test_a_method_is_planned_at_its_own_speed_where_measured_else_at_its_task_s(tmp_path):
+    _store_run(tmp_path, _config("her", seed=0), epochs=10, cpu_s=20.0, wall_s=20.0)
+    _store_run(tmp_path, _config("dher", seed=0), epochs=10, cpu_s=40.0, wall_s=40.0)
+    speed = plan.measured_speed(tmp_path)
+    assert plan.seconds_per_episode(speed, _config("dher", seed=1)) == pytest.approx(0.40)
+    assert plan.seconds_per_episode(speed, _config("plain", seed=1)) == pytest.approx(0.30)  # her and dher pooled
+    assert plan.seconds_per_episode(speed, _config("her", task="dy-pushing")) == plan.FALLBACK_S_PER_EPISODE["ddpg"]
+
+
+def test_the_plan_counts_only_the_epochs_a_run_has_left(tmp_path):
+    partial = _config(seed=0)
+    _store_run(tmp_path, partial, epochs=4, cpu_s=30.0, wall_s=30.0)
+    states, counts, left = plan.plan([partial, _config(seed=1)], tmp_path)
+    assert [s.epochs_done for s in states] == [4, 0] and counts["partial"] == 1
+    assert left == pytest.approx((6 + 10) * 100 * 0.30)
+
+
+def test_status_cpu_time_is_the_recorded_cpu_time(tmp_path):
+    config = _config()
+    _store_run(tmp_path, config, epochs=3, cpu_s=25.0, wall_s=80.0)
+    assert store.metrics_summary(store.run_dir(tmp_path, config.run_id) / store.METRICS) == (3, 75.0)
