@@ -486,22 +486,26 @@ def _fail_output(error: OSError, what: str) -> None:
 
 @app.command(short_help="the paper's figures from stored metrics")
 def plot(
-    figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 overview (default: all)"),
+    figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 goalview overview (default: all)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder (reads runs/, writes figures/)"),
     format: str = typer.Option("png", "--format", help="png, pdf or svg"),
+    smooth: int = typer.Option(None, "--smooth", help="curves as the mean of the last N evaluations (1: raw; "
+                               "default: the figure's, 5 on Dy-Snake, 1 elsewhere); the caption names it"),
 ) -> None:
     """Draw the paper's figures from stored metrics into <results>/figures/fig<id>.<format>."""
-    from .analysis.figures import check_format, get_figure, make_figures
+    from .analysis.figures import check_format, check_smooth, get_figure, make_figures
 
     try:
         for figure_id in figures or []:
             get_figure(figure_id)
         check_format(format)
+        if smooth is not None:
+            check_smooth(smooth)
     except ValueError as error:
         _fail(str(error))
     _require_runs(results)
     try:
-        drawn = make_figures(results, figures or None, format)
+        drawn = make_figures(results, figures or None, format, smooth=smooth)
     except ValueError as error:
         _fail(str(error))
     except OSError as error:

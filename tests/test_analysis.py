@@ -22,10 +22,11 @@ EPOCHS = 10
 
 
 def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None,
-              test_episodes=None):
+              test_episodes=None, hyperparameters=()):
     """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve``."""
     config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
-                       episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes).resolved()
+                       episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
+                       hyperparameters=tuple(sorted(dict(hyperparameters).items()))).resolved()
     folder = store.run_dir(root, config.run_id)
     store.write_json(folder / store.CONFIG, stored_config(config.resolved(), config.resolved().effective()))
     rows = [{
@@ -162,7 +163,10 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     for package in ("dherbench", "torch", "stable-baselines3", "gymnasium", "gymnasium-robotics", "mujoco", "numpy"):
         assert f"| {package} |" in text
     assert "commit `" in text and "Verdict rule" in text and "last 10% of its epochs" in text
-    assert text.count("**Verdict: ") == 8 and "**Verdict: contradicted.**" in text
+    assert text.count("**Verdict: ") == 5 and "**Verdict: contradicted.**" in text
+    # the Figure 3 claims read two ways; the synthetic runs have no baseline as published
+    assert text.count("**Like for like: ") == 3 and text.count("**As published: ") == 3
+    assert "## Why the paper's Figure 3 looks as it does" in text and "**Not decided yet**" in text
     assert "| DHER | 5 / 5 |" in text  # a figure table row: seeds complete / expected
     assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
 
@@ -175,7 +179,9 @@ def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
     assert set(drawn) == set(FIGURES)
     for figure in drawn.values():
         assert figure.path.parent == synthetic / "figures" and _variance(figure.path) > 10
-    assert not drawn["3a"].partial and not drawn["3a"].empty and drawn["4"].empty
+    # 3a has every seed of its grid's own cells; only the baselines as published (a variant) are not stored
+    assert not drawn["3a"].empty and drawn["4"].empty
+    assert all("as published" in line for line in drawn["3a"].missing) and len(drawn["3a"].missing) == 2
     assert drawn["7"].partial and "DQN: 2 of 5 seeds missing (seeds 3-4)" in drawn["7"].missing
     for fid in ("3a", "3c", "5"):
         assert _has_colour(drawn[fid].path, METHOD_COLORS["dher"])
@@ -192,7 +198,7 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
     [figure] = make_figures(tmp_path, ["3c"])
     assert figure.partial and not figure.empty and _variance(figure.path) > 10
     assert "DHER: 2 of 5 seeds missing (seeds 3-4)" in figure.missing
-    assert "DDPG+HER: 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
+    assert "DDPG+HER (live goal): 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
     assert "DDPG (dense): 5 of 5 seeds missing" in figure.missing
     assert any("another schedule" in note for note in figure.notes)
     result = CliRunner().invoke(app, ["plot", "3c", "--results", str(tmp_path)])
@@ -207,7 +213,8 @@ def test_empty_results_plot_no_data_without_crashing(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3c, 4, 5, 6, 7, overview"),
+    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3c, 4, 5, 6, 7, goalview, overview"),
+    (["plot", "--smooth", "0"], "smooth must be a whole number of points >= 1"),
     (["plot", "--format", "jpg"], "unknown format 'jpg'; choose one of png, pdf, svg"),
     (["render", "nosuchrun"], "no run 'nosuchrun' under"),
 ])
@@ -332,8 +339,9 @@ def test_identical_curves_stay_distinguishable_and_bands_say_what_they_are(tmp_p
     assert len(styles) == 3 and all(marker not in ("None", "", " ") for _, marker in styles)
     labels = sorted(lines)
     assert any(label.startswith("DHER (n=5") and "95% bootstrap CI" in label for label in labels), labels
-    assert any(label.startswith("DDPG+HER (n=2") and "range of the 2 seeds" in label for label in labels), labels
-    assert any(label.startswith("DDPG (n=1") and "no band" in label for label in labels), labels
+    assert any(label.startswith("DDPG+HER (live goal) (n=2") and "range of the 2 seeds" in label
+               for label in labels), labels
+    assert any(label.startswith("DDPG (live goal) (n=1") and "no band" in label for label in labels), labels
     assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 2  # none for n = 1
 
     def marked(prefix):
@@ -353,3 +361,90 @@ def test_short_runs_get_integer_epoch_ticks(tmp_path, monkeypatch):
     ax = _drawn_axes(monkeypatch, tmp_path, "3a")
     ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
     assert ticks and all(float(t).is_integer() for t in ticks), ticks
+
+
+# --- variants, smoothing, reproducible reports -------------------------------------------------------------
+
+
+def test_a_variant_is_its_own_curve_and_runs_made_with_other_settings_stay_out(tmp_path):
+    from dherbench.analysis.report import cell_scores
+
+    for seed in range(3):
+        write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.8), velocity=0.011)
+        write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.1), velocity=0.011,
+                  hyperparameters={"goal_view": "initial"})
+        write_run(tmp_path, "dy-reaching", "dher", seed, np.full(EPOCHS, 0.9), velocity=0.011)
+    # made under other settings (an earlier version's normaliser): not a cell of fig3, in live or as published
+    for view in ("live", "initial"):
+        write_run(tmp_path, "dy-reaching", "her", 0, np.full(EPOCHS, 0.5), velocity=0.011,
+                  hyperparameters={"normalizer": "vecnormalize", "goal_view": view})
+    data = figure_data(load(tmp_path), FIGURES["3a"])
+    live, published = data.cell("her"), data.cell("her", "published")
+    assert live.legend == "DDPG+HER (live goal)" and published.legend == "DDPG+HER (as published, goal at reset)"
+    assert live.seeds == [0, 1, 2] and published.seeds == [0, 1, 2] and published.expected == {0, 1, 2, 3, 4}
+    assert cell_scores(data, "her", "final").tolist() == pytest.approx([0.8] * 3)
+    assert cell_scores(data, "her", "final", "published").tolist() == pytest.approx([0.1] * 3)
+    assert data.cell("dher").legend == "DHER" and data.cell("dher", "published") is None
+    assert any("2 run(s) at another schedule" in note and "vecnormalize" in note for note in data.notes)
+
+
+def test_the_published_variant_is_drawn_in_its_method_s_colour_with_another_line_style(tmp_path, monkeypatch):
+    for seed in range(2):
+        write_run(tmp_path, "dy-reaching", "her", seed, rising(0.8, 2.0, seed), velocity=0.011)
+        write_run(tmp_path, "dy-reaching", "her", seed, rising(0.2, 2.0, seed), velocity=0.011,
+                  hyperparameters={"goal_view": "initial"})
+    ax = _drawn_axes(monkeypatch, tmp_path, "3a")
+    [live] = [line for line in ax.get_lines() if line.get_label().startswith("DDPG+HER (live goal)")]
+    [published] = [line for line in ax.get_lines() if line.get_label().startswith("DDPG+HER (as published")]
+    assert live.get_color() == published.get_color() == METHOD_COLORS["her"]
+    assert live.get_marker() == published.get_marker() and published.get_markerfacecolor() == "white"
+    from dherbench.analysis.figures import _style
+
+    data = figure_data(load(tmp_path), FIGURES["3a"])
+    assert _style(data.cell("her"))[0] != _style(data.cell("her", "published"))[0]  # a dash pattern of its own
+
+
+def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says_so(tmp_path):
+    from dherbench.analysis.figures import smoothed
+
+    matrix = np.array([[0.0, 1.0, 0.0, 1.0], [1.0, 1.0, np.nan, np.nan]])
+    out = smoothed(matrix, 2)
+    assert out[0].tolist() == [0.0, 0.5, 0.5, 0.5] and out[1, :2].tolist() == [1.0, 1.0]
+    assert np.isnan(out[1, 2:]).all() and smoothed(matrix, 1) is matrix
+    for seed in range(2):
+        write_run(tmp_path, "dy-snake", "dher", seed, rising(0.9, 3.0, seed, n=12), epochs=12, episodes_per_epoch=20)
+    [default] = make_figures(tmp_path, ["6"])
+    from dherbench.analysis.figures import _smoothing_note, figure_data as data_of
+
+    note = _smoothing_note(data_of(load(tmp_path), FIGURES["6"]), FIGURES["6"].smooth)
+    assert FIGURES["6"].smooth == 5 and note.startswith("curves smoothed") and "100 training episodes" in note
+    raw = make_figures(tmp_path, ["6"], smooth=1)[0]
+    assert raw.path == default.path and _variance(raw.path) > 10
+    with pytest.raises(ValueError, match="smooth must be"):
+        make_figures(tmp_path, ["6"], smooth=0)
+
+
+def test_the_same_runs_give_the_same_report_and_figures_byte_for_byte(synthetic, tmp_path):
+    import shutil
+
+    copy = tmp_path / "results"
+    shutil.copytree(synthetic / "runs", copy / "runs")
+    write_report(copy, fmt="pdf")
+    first = {p.name: p.read_bytes() for p in [copy / "REPORT.md", *sorted((copy / "figures").iterdir())]}
+    write_report(copy, fmt="pdf")
+    second = {p.name: p.read_bytes() for p in [copy / "REPORT.md", *sorted((copy / "figures").iterdir())]}
+    assert first == second and b"Generated by `dherbench report`" in first["REPORT.md"]
+
+
+def test_the_report_names_the_last_commit_of_the_analysis_code_not_the_checkout_s_head():
+    import subprocess
+    from pathlib import Path
+
+    from dherbench.analysis.report import ANALYSIS_PATHS, git_commit
+
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    last = subprocess.run(["git", "log", "-1", "--format=%H", "--", *ANALYSIS_PATHS], cwd=root,
+                          capture_output=True, text=True).stdout.strip()
+    assert git_commit().split()[0] == last

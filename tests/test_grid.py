@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 from dherbench.cli import app
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
-from dherbench.experiment.grid import available_grids, expand, load_grid
+from dherbench.experiment.grid import available_grids, expand, expand_cells, load_grid
 from dherbench.experiment.launchers import launch
 from dherbench.experiment.runner import run_one, run_state
 
@@ -42,7 +42,7 @@ def test_grids_expand_and_share_runs():
     assert {"fig3", "velocity", "snake", "herplus", "full"} <= set(available_grids())
     fig3, _ = expand(load_grid("fig3"))
     velocity, _ = expand(load_grid("velocity"))
-    assert len(fig3) == 3 * 5 * 5 and len(velocity) == 4 * 3 * 5
+    assert len(fig3) == 3 * (5 + 2) * 5 and len(velocity) == 4 * 3 * 5  # fig3: 5 methods, 2 of them as published too
     shared = {r.run_id for r in fig3} & {r.run_id for r in velocity}
     assert len(shared) == 3 * 5  # Dy-Reaching at 0.011 x plain, her, dher x 5 seeds
     assert all(r.epochs == 50 and r.episodes_per_epoch == 100 for r in fig3)
@@ -57,6 +57,38 @@ def test_grids_expand_and_share_runs():
     assert any("dy-pushing at velocity 0.016" in s for s in skipped)
     snake, _ = expand(load_grid("snake"))
     assert all(r.algo == "dqn" and r.epochs == 200 for r in snake)
+
+
+def test_the_goal_view_grid_is_five_cells_per_task_at_three_seeds_in_seed_major_order():
+    cells, skipped = expand_cells(load_grid("goalview"))
+    assert not skipped and len(cells) == 45 and len({c.run_id for _, c in cells}) == 45
+    assert all(c.epochs == 50 and c.episodes_per_epoch == 100 and c.test_episodes == 20 and c.velocity == 0.011
+               for _, c in cells)
+    # seed 0 of every cell, then seed 1, then seed 2; within a seed the hypothesis cells first, every task in each
+    assert [c.seed for _, c in cells] == [0] * 15 + [1] * 15 + [2] * 15
+    order = [(cell.method, cell.variant) for cell, _ in cells[:15:3]]
+    assert order == [("her", None), ("her", "published"), ("dher", None), ("plain", None), ("plain", "published")]
+    assert [cell.task for cell, _ in cells[:3]] == ["dy-reaching", "dy-circling", "dy-pushing"]
+    published = [c for cell, c in cells if cell.variant == "published"]
+    assert len(published) == 18 and all(dict(c.hyperparameters) == {"goal_view": "initial"} for c in published)
+    assert all(dict(c.hyperparameters) == {} for cell, c in cells if cell.variant is None)
+    # a run's id does not depend on how it was launched: `dherbench train --hp goal_view=initial` is the same run
+    assert RunConfig("dy-reaching", "her", hyperparameters=(("goal_view", "initial"),)).run_id == published[0].run_id
+    # fig3 holds these cells, with 5 seeds, and the dense baselines after them
+    fig3 = {c.run_id for c in expand(load_grid("fig3"))[0]}
+    assert {c.run_id for _, c in cells} <= fig3
+
+
+def test_dherbench_run_starts_runs_seed_major(tmp_path):
+    grid = tmp_path / "two.toml"
+    grid.write_text('tasks = ["dy-reaching", "dy-pushing"]\nmethods = ["her", "dher"]\nseeds = 2\n'
+                    '[variants.seen]\nmethods = ["her"]\nhyperparameters = { goal_view = "initial" }\n')
+    runs, _ = expand(load_grid(grid))
+    assert [(r.seed, r.method, dict(r.hyperparameters).get("goal_view", "live"), r.task) for r in runs[:6]] == [
+        (0, "her", "live", "dy-reaching"), (0, "her", "live", "dy-pushing"),
+        (0, "her", "initial", "dy-reaching"), (0, "her", "initial", "dy-pushing"),
+        (0, "dher", "live", "dy-reaching"), (0, "dher", "live", "dy-pushing")]
+    assert {r.seed for r in runs[6:]} == {1}
 
 
 def test_smoke_shrinks_every_grid_to_one_seed_and_tiny_epochs():
@@ -225,6 +257,16 @@ def test_grid_file_with_a_wrong_type_names_file_key_and_allowed_values(stored_ru
     ('tasks = ["dy-reaching"]\nmethods = []\n', "'methods' must be a non-empty list of method names"),
     ('tasks = ["dy-reaching"]\n', "'methods' must list at least one entry"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[hyperparameters]\nbogus = 1\n', "unknown hyperparameter bogus"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["dher"]\nhyperparameters = { goal_view = "initial" }\n',
+     "'variants.p.methods' names dher, not among the grid's methods (her)"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\nlabel = 3\n'
+     'hyperparameters = { goal_view = "initial" }\n', "'variants.p.label' must be a string"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\n', "'variants.p' sets nothing"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\ncolour = "red"\n',
+     "unknown keys ['colour'] in 'variants.p'; valid keys: description, env_kwargs, hyperparameters, label, methods"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\nvariants = 3\n', "'variants' must be a table of [variants.NAME]"),
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\nhyperparameters = { goal_view = "peek" }\n',
+     "unknown goal_view 'peek'; choose one of live, initial"),
 ])
 def test_grid_errors_from_expansion_name_the_file_too(tmp_path, text, message):
     grid = tmp_path / "bad.toml"

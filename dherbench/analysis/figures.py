@@ -1,11 +1,16 @@
 """The paper's figures as data, and each one drawn from the stored metrics.
 
 A figure is a task at one velocity with a list of methods (or the overview:
-final success for every task, velocity and method). Its curves are test
-success against epochs (episodes on Dy-Snake), the mean over seeds with a band
-whose meaning depends on n (a 95% bootstrap CI from 3 seeds, the range of 2,
-none for 1; the legend says which). Each method has its own colour, line style
-and markers, so identical curves stay visible. The grid a figure comes from says which cells and seeds it
+final success for every task, velocity and method; or a final-success figure
+of some cells on several tasks). Its curves are test success against epochs
+(episodes on Dy-Snake), the mean over seeds with a band whose meaning depends
+on n (a 95% bootstrap CI from 3 seeds, the range of 2, none for 1; the legend
+says which). Each method has its own colour, line style and markers, so
+identical curves stay visible; a method's variants in its grid
+(``[variants.NAME]``) are drawn in the method's colour with a line style of
+their own, and the legend names them. A curve may be smoothed over a window of
+points (a figure's default, or ``--smooth``); the caption names the window, and
+scores are always computed unsmoothed. The grid a figure comes from says which cells and seeds it
 should have; missing ones are listed and the figure's title says "partial".
 Runs still training are drawn as far as they go (and make a figure partial);
 the numbers in the report use complete runs only.
@@ -44,6 +49,8 @@ METHOD_STYLES = {
     "herplus": ((0, (5, 1, 1, 1)), "D"),
     "dher": ((0, (1, 1.5)), "*"),
 }
+# A variant's curve: its method's colour and marker (hollow), with one of these line styles.
+VARIANT_LINESTYLES = ((0, (6, 2)), (0, (2, 2)), (0, (8, 2, 2, 2)))
 MARKERS_PER_CURVE = 8
 MIN_SEEDS_FOR_CI = 3  # below this a bootstrap "95% CI" is only the seeds' range, and is labelled so
 FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epochs (at least its last)
@@ -54,11 +61,17 @@ class FigureSpec:
     id: str
     title: str
     grid: str  # the sweeps/*.toml the figure's runs come from
-    task: str | None = None  # None: the overview (every task)
+    task: str | None = None  # None: the overview (every task) or a final-success figure (``tasks``)
     velocity: float | None = None  # None: the task's default
     methods: tuple[str, ...] = ()
     x: str = "epochs"  # or "episodes" (Dy-Snake)
     algo_label: str = "ddpg"  # legend names: METHODS[m].legend(algo_label)
+    smooth: int = 1  # default smoothing window, in points (1: none)
+    tasks: tuple[str, ...] = ()  # a final-success figure's tasks (each at ``velocity``)
+
+    @property
+    def kind(self) -> str:
+        return "curves" if self.task is not None else "final" if self.tasks else "overview"
 
 
 _FIG3 = ("plain", "her", "dense", "dense2", "dher")
@@ -72,9 +85,14 @@ FIGURES: dict[str, FigureSpec] = {
                    ("plain", "her", "herplus", "dher")),
         FigureSpec("5", "Figure 5: Dy-Reaching, high velocity v = 0.016", "velocity", "dy-reaching", 0.016,
                    ("plain", "her", "herplus", "dher")),
-        FigureSpec("6", "Figure 6: Dy-Snake", "snake", "dy-snake", None, _FIG3, x="episodes", algo_label="dqn"),
+        # Dy-Snake: 10 test episodes per point, so a point moves in steps of 0.1: drawn smoothed over 5 points
+        FigureSpec("6", "Figure 6: Dy-Snake", "snake", "dy-snake", None, _FIG3, x="episodes", algo_label="dqn",
+                   smooth=5),
         FigureSpec("7", "Figure 7: Dy-Snake, HER+ knows how the food moves", "herplus", "dy-snake", None,
-                   ("plain", "herplus", "dher"), x="episodes", algo_label="dqn"),
+                   ("plain", "herplus", "dher"), x="episodes", algo_label="dqn", smooth=5),
+        FigureSpec("goalview", "Goal-view hypothesis: final success, baselines live and as published",
+                   "goalview", None, 0.011, ("plain", "her", "dher"), tasks=("dy-reaching", "dy-circling",
+                                                                            "dy-pushing")),
         FigureSpec("overview", "Overview: final test success per method, task and velocity", "full"),
     )
 }
@@ -96,29 +114,64 @@ def legend_name(method: str, algo: str) -> str:
     return METHODS[method].legend(algo)
 
 
-def expected_seeds(grid_name: str) -> dict[tuple[str, str, float], set[int]]:
-    """(task, method, velocity) -> the seeds the grid asks for (any schedule: cells, not run ids)."""
-    from ..experiment.grid import expand, load_grid
+def figure_grid(spec: FigureSpec):
+    """The grid a figure's runs come from (None when its file is gone or broken: nothing is expected)."""
+    from ..experiment.grid import load_grid
 
     try:
-        runs, _ = expand(load_grid(grid_name), resolve=False)
+        return load_grid(spec.grid)
+    except ValueError:
+        return None
+
+
+def expected_seeds(grid_name: str) -> dict[tuple[str, str, float, str | None], set[int]]:
+    """(task, method, velocity, variant) -> the seeds the grid asks for (any schedule: cells, not run ids)."""
+    from ..experiment.grid import expand_cells, load_grid
+
+    try:
+        runs, _ = expand_cells(load_grid(grid_name), resolve=False)
     except ValueError:  # a grid file removed or broken: nothing is expected
         return {}
-    cells: dict[tuple[str, str, float], set[int]] = {}
-    for config in runs:
-        cells.setdefault((config.task, config.method, float(config.velocity)), set()).add(config.seed)
+    cells: dict[tuple[str, str, float, str | None], set[int]] = {}
+    for cell, config in runs:
+        cells.setdefault((config.task, config.method, float(config.velocity), cell.variant), set()).add(config.seed)
     return cells
 
 
-def _expected_for(cells: dict, task: str, velocity: float, method: str) -> set[int]:
-    for (t, m, v), seeds in cells.items():
-        if t == task and m == method and same_velocity(v, velocity):
+def _expected_for(cells: dict, task: str, velocity: float, method: str, variant: str | None = None) -> set[int]:
+    for (t, m, v, var), seeds in cells.items():
+        if t == task and m == method and same_velocity(v, velocity) and var == variant:
             return seeds
     return set()
 
 
+def grid_request(grid, task: str) -> dict | None:
+    """The overrides a grid's own cells of ``task`` carry (what ``select`` prefers)."""
+    if grid is None:
+        return None
+    applies = get_task(task).grid_env_kwargs
+    return {"hyperparameters": dict(grid.hyperparameters), "env_kwargs": dict(grid.env_kwargs) if applies else {}}
+
+
+def figure_cells(spec: FigureSpec, grid) -> list[tuple[str, object]]:
+    """(method, variant or None) for every curve of a figure: each method, then its grid's variants of it."""
+    return [(m, v) for m in spec.methods for v in (None, *(grid.variants_of(m) if grid is not None else ()))]
+
+
+def cell_legend(method: str, algo: str, variant, grid) -> str:
+    """A curve's legend name: the method's, and which variant where its grid runs the method in several."""
+    name = legend_name(method, algo)
+    if variant is not None:
+        return f"{name} ({variant.label})"
+    if grid is not None and grid.variants_of(method) and grid.base_label:
+        return f"{name} ({grid.base_label})"
+    return name
+
+
 @dataclass
 class MethodData:
+    """One curve: a method, or one variant of it (``variant`` names it; None: the grid's own cell)."""
+
     method: str
     legend: str
     x: np.ndarray
@@ -127,6 +180,8 @@ class MethodData:
     seeds: list[int]
     complete: list[bool]
     expected: set[int]
+    variant: str | None = None
+    variant_index: int = -1  # which of the method's variants (its line style); -1: the method's own
 
     @property
     def missing(self) -> list[int]:
@@ -147,6 +202,9 @@ class FigureData:
     methods: list[MethodData]
     selection: Selection | None
     notes: list[str] = field(default_factory=list)
+
+    def cell(self, method: str, variant: str | None = None) -> MethodData | None:
+        return next((m for m in self.methods if m.method == method and m.variant == variant), None)
 
     @property
     def partial(self) -> bool:
@@ -194,21 +252,29 @@ def _ranges(values: list[int]) -> str:
     return ", ".join(out)
 
 
-def figure_data(frame: pd.DataFrame, spec: FigureSpec) -> FigureData:
-    """The runs and curves of one curve figure, with what is missing against its grid."""
-    if spec.task is None:
-        raise ValueError("the overview has no curves; use overview_data")
-    velocity = default_velocity(spec.task) if spec.velocity is None else spec.velocity
-    selection = select(frame, spec.task, velocity, spec.methods)
-    cells = expected_seeds(spec.grid)
+def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) -> FigureData:
+    """The runs and curves of one curve figure (or of one task of a final-success figure), with what is
+    missing against its grid."""
+    task = task or spec.task
+    if task is None:
+        raise ValueError(f"figure {spec.id} has no curves of its own; use overview_data or final_data")
+    velocity = default_velocity(task) if spec.velocity is None else spec.velocity
+    grid = figure_grid(spec)
+    cells = figure_cells(spec, grid)
+    variants = {m: grid.variants_of(m) for m in spec.methods} if grid is not None else {}
+    selection = select(frame, task, velocity, spec.methods, variants, grid_request(grid, task))
+    expected = expected_seeds(spec.grid)
     methods = []
-    for method in spec.methods:
-        x, matrix, run_ids = curves(selection, method, spec.x)
+    for method, variant in cells:
+        name = variant.name if variant is not None else None
+        x, matrix, run_ids = curves(selection, method, spec.x, name)
         runs = selection.runs.set_index("run_id") if run_ids else None
         seeds = [int(runs.loc[r, "seed"]) for r in run_ids] if run_ids else []
         complete = [bool(runs.loc[r, "complete"]) for r in run_ids] if run_ids else []
-        methods.append(MethodData(method, legend_name(method, spec.algo_label), x, matrix, run_ids, seeds, complete,
-                                  _expected_for(cells, spec.task, velocity, method)))
+        index = grid.variants_of(method).index(variant) if variant is not None else -1
+        methods.append(MethodData(method, cell_legend(method, spec.algo_label, variant, grid), x, matrix, run_ids,
+                                  seeds, complete, _expected_for(expected, task, velocity, method, name), name,
+                                  index))
     notes = list(selection.ignored)
     if selection.schedule is not None:
         failed = selection.runs[selection.runs["failed"] & ~selection.runs["complete"]]
@@ -270,10 +336,47 @@ def _save(fig, path: Path) -> None:
     """Atomically (a full disk leaves the old figure, never half a new one)."""
     from ..experiment import store
 
-    store.atomic_write(path, lambda tmp: fig.savefig(tmp, format=path.suffix.lstrip(".")))
+    fmt = path.suffix.lstrip(".")
+    # no creation date in the file: the same runs draw the same bytes
+    metadata = {"pdf": {"CreationDate": None}, "svg": {"Date": None}}.get(fmt)
+    store.atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, metadata=metadata))
 
 
-def plot_curves(data: FigureData, path: Path) -> None:
+def smoothed(matrix: np.ndarray, window: int) -> np.ndarray:
+    """Each run's curve as the mean of its last ``window`` points (fewer at the start; NaN stays NaN)."""
+    if window <= 1 or matrix.size == 0:
+        return matrix
+    frame = pd.DataFrame(np.asarray(matrix, dtype=float).T)
+    out = frame.rolling(window, min_periods=1).mean().to_numpy().T.copy()
+    out[np.isnan(matrix)] = np.nan
+    return out
+
+
+def check_smooth(window) -> int:
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"smooth must be a whole number of points >= 1 (1: no smoothing), got {window!r}")
+    return window
+
+
+def _smoothing_note(data: FigureData, window: int) -> str:
+    if window <= 1:
+        return ""
+    unit = "training episodes" if data.spec.x == "episodes" else "epochs"
+    methods = [m for m in data.methods if len(m.x) > 1]
+    span = f" ({window * (methods[0].x[1] - methods[0].x[0]):g} {unit})" if methods else ""
+    return f"curves smoothed: each point is the mean of the last {window} evaluations{span} of each run"
+
+
+def _style(m: MethodData) -> tuple:
+    """(linestyle, marker, marker face) of a curve: the method's own, or its variant's."""
+    linestyle, marker = METHOD_STYLES.get(m.method, ("-", "o"))
+    if m.variant is None:
+        return linestyle, marker, None
+    return VARIANT_LINESTYLES[m.variant_index % len(VARIANT_LINESTYLES)], marker, "white"
+
+
+def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None:
+    window = check_smooth(data.spec.smooth if smooth is None else smooth)
     plt = _figure()
     fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=100)
     title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
@@ -287,16 +390,16 @@ def plot_curves(data: FigureData, path: Path) -> None:
         ax.set_xticks([])
     drawn = [m for m in data.methods if m.run_ids]
     for k, m in enumerate(drawn):
-        mean, low, high, count = band(m.matrix)
+        mean, low, high, count = band(smoothed(m.matrix, window))
         n = len(m.run_ids)
         seeds = f"n={n}" + (f" of {len(m.expected)}" if m.expected and len(m.expected) != n else "")
         label = f"{m.legend} ({seeds}, {band_label(int(count.max()) if count.size else 0)})"
         color = METHOD_COLORS.get(m.method)
-        linestyle, marker = METHOD_STYLES.get(m.method, ("-", "o"))
+        linestyle, marker, face = _style(m)
         # markers at staggered points (each method its own offset), so curves on top of each other all show
         step = max(len(drawn), len(m.x) // MARKERS_PER_CURVE) if len(m.x) >= len(drawn) else 1
         ax.plot(m.x, mean, color=color, label=label, lw=1.8, linestyle=linestyle, marker=marker, markersize=5,
-                markevery=(k % step, step), zorder=3 + k)
+                markerfacecolor=face or color, markevery=(k % step, step), zorder=3 + k)
         if np.isfinite(low).any():
             ax.fill_between(m.x, low, high, color=color, alpha=0.2, lw=0)
     if data.spec.x == "epochs" or data.empty:
@@ -305,7 +408,7 @@ def plot_curves(data: FigureData, path: Path) -> None:
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if not data.empty:
         ax.legend(loc="best", fontsize=8, framealpha=0.85)
-    note = _footnote([data.summary()] + data.notes)
+    note = _footnote([_smoothing_note(data, window), data.summary()] + data.notes)
     lines = note.count("\n") + 1 if note else 0
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
@@ -342,7 +445,7 @@ def run_final_scores(curves_: list[np.ndarray]) -> np.ndarray:
 def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     cells = expected_seeds(grid)
     methods = list(METHODS)
-    columns = sorted({(t, v) for (t, _, v) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
+    columns = sorted({(t, v) for (t, _, v, _) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
     if not frame.empty:
         for task, velocity in frame[["task", "velocity"]].drop_duplicates().itertuples(index=False):
             if task in _task_order() and not any(t == task and same_velocity(v, velocity) for t, v in columns):
@@ -352,8 +455,9 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     running = np.zeros_like(counts)
     expected = np.zeros_like(counts)
     notes = []
+    grid_spec = figure_grid(FigureSpec("overview", "", grid))
     for j, (task, velocity) in enumerate(columns):
-        selection = select(frame, task, velocity, methods)
+        selection = select(frame, task, velocity, methods, request=grid_request(grid_spec, task))
         notes += [f"{get_task(task).paper_name} v={velocity:g}: {line}" for line in selection.ignored]
         for i, method in enumerate(methods):
             expected[i, j] = len(_expected_for(cells, task, velocity, method))
@@ -417,6 +521,84 @@ def _row_label(method: str) -> str:
 
 
 @dataclass
+class FinalData:
+    """A final-success figure: per task, the figure data of its cells (scored over complete runs)."""
+
+    spec: FigureSpec
+    tasks: dict[str, FigureData]
+
+    @property
+    def partial(self) -> bool:
+        return any(d.partial for d in self.tasks.values())
+
+    @property
+    def empty(self) -> bool:
+        return all(d.empty for d in self.tasks.values())
+
+    def missing_lines(self) -> list[str]:
+        return [f"{get_task(t).paper_name}: {line}" for t, d in self.tasks.items() for line in d.missing_lines()]
+
+    def notes(self) -> list[str]:
+        return [f"{get_task(t).paper_name}: {line}" for t, d in self.tasks.items() for line in d.notes]
+
+
+def final_data(frame: pd.DataFrame, spec: FigureSpec) -> FinalData:
+    return FinalData(spec, {task: figure_data(frame, spec, task) for task in spec.tasks})
+
+
+def final_scores(m: MethodData) -> np.ndarray:
+    """Final success of each complete run of a curve."""
+    return run_final_scores(m.complete_curves())
+
+
+def plot_final(data: FinalData, path: Path) -> None:
+    """Per task a group of cells: each complete run's final success (dots) and their mean with its interval."""
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=100)
+    title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
+    fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    ax.set_ylabel("final test success")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3, axis="y")
+    tasks = list(data.tasks)
+    labelled: set[str] = set()
+    n_cells = max((len(d.methods) for d in data.tasks.values()), default=1)
+    width = 0.8 / n_cells
+    for j, task in enumerate(tasks):
+        for k, m in enumerate(data.tasks[task].methods):
+            x = j - 0.4 + width * (k + 0.5)
+            scores = final_scores(m)
+            color = METHOD_COLORS.get(m.method)
+            _, marker, face = _style(m)
+            label = None if m.legend in labelled else m.legend
+            labelled.add(m.legend)
+            if len(scores) == 0:  # in the legend all the same, so that a partial figure names every cell
+                ax.plot([x], [0.0], marker="x", color=color, markersize=4, linestyle="none", label=label)
+                continue
+            estimate = stats.mean(scores) if len(scores) >= MIN_SEEDS_FOR_CI else None
+            low, high = (estimate.low, estimate.high) if estimate is not None else (scores.min(), scores.max())
+            center = float(np.mean(scores))
+            ax.errorbar([x], [center], yerr=[[center - low], [high - center]], color=color, marker=marker,
+                        markerfacecolor=face or color, markersize=7, capsize=3, lw=1.5, label=label, zorder=3)
+            ax.scatter(np.full(len(scores), x) + 0.02, scores, s=8, color=color, alpha=0.5, zorder=2)
+    ax.set_xticks(range(len(tasks)))
+    ax.set_xticklabels([get_task(t).paper_name for t in tasks])
+    if not data.empty:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85)
+    footer = (f"final success: mean over the last {FINAL_FRACTION:.0%} of epochs of each complete run (dots); bars: "
+              f"mean with a 95% bootstrap CI from {MIN_SEEDS_FOR_CI} seeds on, the seeds' range below; x: no complete "
+              "run")
+    missing = data.missing_lines()
+    note = _footnote([footer] + ([f"missing: {'; '.join(missing)}"] if missing else []), width=150)
+    fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
+    fig.subplots_adjust(left=0.07, right=0.68, top=0.92, bottom=0.1 + 0.03 * (note.count("\n") + 1))
+    try:
+        _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+@dataclass
 class FigureResult:
     id: str
     path: Path
@@ -426,13 +608,19 @@ class FigureResult:
     notes: list[str]
 
 
-def plot_figure(frame: pd.DataFrame, figure_id: str, out_dir: str | Path, fmt: str = "png") -> FigureResult:
-    """Draw one figure from a loaded frame into ``out_dir/fig<id>.<fmt>``."""
+def plot_figure(frame: pd.DataFrame, figure_id: str, out_dir: str | Path, fmt: str = "png",
+                smooth: int | None = None) -> FigureResult:
+    """Draw one figure from a loaded frame into ``out_dir/fig<id>.<fmt>`` (``smooth``: the curves' window in
+    points; None: the figure's default)."""
     spec, fmt = get_figure(figure_id), check_format(fmt)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"fig{spec.id}.{fmt}"
-    if spec.task is None:
+    if spec.kind == "final":
+        final = final_data(frame, spec)
+        plot_final(final, path)
+        return FigureResult(spec.id, path, final.partial, final.empty, final.missing_lines(), final.notes())
+    if spec.kind == "overview":
         data = overview_data(frame, spec.grid)
         plot_overview(data, path)
         missing = []
@@ -444,17 +632,19 @@ def plot_figure(frame: pd.DataFrame, figure_id: str, out_dir: str | Path, fmt: s
                                f" of {int(data.expected[i].sum())} runs not complete)")
         return FigureResult(spec.id, path, data.partial, data.empty, missing, data.notes)
     data = figure_data(frame, spec)
-    plot_curves(data, path)
+    plot_curves(data, path, smooth)
     return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes)
 
 
-def make_figures(results_dir: str | Path, figure_ids=None, fmt: str = "png", frame: pd.DataFrame | None = None
-                 ) -> list[FigureResult]:
+def make_figures(results_dir: str | Path, figure_ids=None, fmt: str = "png", frame: pd.DataFrame | None = None,
+                 smooth: int | None = None) -> list[FigureResult]:
     """Draw figures (default: all) from ``<results>/runs`` into ``<results>/figures``."""
     ids = list(figure_ids) if figure_ids else list(FIGURES)
     for figure_id in ids:
         get_figure(figure_id)  # fail on a bad id before drawing anything
     check_format(fmt)
+    if smooth is not None:
+        check_smooth(smooth)
     frame = load(results_dir) if frame is None else frame
     out_dir = Path(results_dir) / "figures"
-    return [plot_figure(frame, figure_id, out_dir, fmt) for figure_id in ids]
+    return [plot_figure(frame, figure_id, out_dir, fmt, smooth) for figure_id in ids]

@@ -6,13 +6,20 @@ writes anything): one row per run and epoch, the metrics columns of
 whose files cannot be read is skipped and named in ``frame.attrs["skipped"]``;
 a run folder without metrics yet is simply absent.
 
-``select`` picks, for a set of cells (task, velocity, methods), the runs of
-one schedule: runs that differ in epochs, episodes per epoch, test episodes,
-algorithm, hyperparameters or task parameters are different experiments and
-are never averaged together. The schedule that covers the most (method, seed)
-cells wins (ties: the longer one), except that a smoke schedule (``--smoke``:
-the algorithm's tiny one) never wins over a reference one; the others are
-reported as ignored.
+``select`` picks, for a set of cells (task, velocity, methods and their
+variants), the runs of one schedule: runs that differ in epochs, episodes per
+epoch, test episodes, algorithm, hyperparameters or task parameters are
+different experiments and are never averaged together. A grid's variant
+(``[variants.NAME]``: some methods again with settings of their own) is a
+cell of the same experiment: its runs are told apart by carrying the
+variant's settings in their request, and those settings are left out of the
+comparison. Given the grid's own overrides, only runs that carry exactly those
+(and the variants' settings) are the grid's: a run made with other settings,
+for instance under an earlier version's defaults, is reported as ignored and
+never drawn in the grid's figures. Among the schedules left, the one that
+covers the most (method, variant, seed) cells wins (ties: the longer one),
+except that a smoke schedule (``--smoke``: the algorithm's tiny one) never
+wins over a reference one; the others are reported as ignored.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ from ..experiment import store
 
 REQUIRED = ("task", "method", "velocity", "seed", "epoch", "test_success_rate")
 CONFIG_COLUMNS = ("run_id", "algo", "epochs_planned", "episodes_per_epoch", "test_episodes", "hyperparameters",
-                  "env_kwargs", "schedule", "smoke", "epochs_done", "complete", "failed")
+                  "env_kwargs", "schedule", "smoke", "epochs_done", "complete", "failed", "config")
 METRIC_COLUMNS = ("task", "method", "velocity", "seed", "epoch", "episodes", "env_steps", "test_success_rate",
                   "test_final_success_rate", "test_final_distance", "train_success_rate")
 
@@ -39,28 +46,66 @@ def _empty_frame() -> pd.DataFrame:
     return pd.DataFrame({c: pd.Series(dtype=object) for c in (*CONFIG_COLUMNS, *METRIC_COLUMNS)})
 
 
-def _schedule_key(config: dict) -> str:
+REQUEST_KEYS = ("algo", "epochs", "episodes_per_epoch", "test_episodes", "hyperparameters", "env_kwargs")
+
+
+def _schedule_key(config: dict, ignore: frozenset = frozenset()) -> str:
     """What must be equal for runs of different methods and seeds to be compared in one figure.
 
     From the effective configuration: everything but the seed, the cell's own values
     (velocity; the reward type and replay buffer, which the method decides), plus the
-    replay options the run overrode. Runs stored before effective configurations were
-    recorded fall back to their request.
+    replay options the run overrode. ``ignore`` names settings that tell a figure's
+    variants apart, ("hyperparameters" or "env_kwargs", NAME): they are left out
+    wherever they land. Runs stored before effective configurations were recorded fall
+    back to their request.
     """
+    hyper = dict(config.get("hyperparameters") or {}) if isinstance(config.get("hyperparameters"), dict) else {}
+    env = dict(config.get("env_kwargs") or {}) if isinstance(config.get("env_kwargs"), dict) else {}
+    ignored_hyper = {name for kind, name in ignore if kind == "hyperparameters"}
+    ignored_env = {name for kind, name in ignore if kind == "env_kwargs"}
+    request = {k: config.get(k) for k in REQUEST_KEYS}
+    request["hyperparameters"] = {k: v for k, v in hyper.items() if k not in ignored_hyper}
+    request["env_kwargs"] = {k: v for k, v in env.items() if k not in ignored_env}
     effective = config.get("effective")
     if not isinstance(effective, dict):
-        keys = ("algo", "epochs", "episodes_per_epoch", "test_episodes", "hyperparameters", "env_kwargs")
-        return json.dumps({k: config.get(k) for k in keys}, sort_keys=True, default=str)
+        return json.dumps(request, sort_keys=True, default=str)
     shared = {k: v for k, v in effective.items() if k not in ("seed", "replay")}
     task = dict(shared.get("task", {}))
-    task["parameters"] = {k: v for k, v in task.get("parameters", {}).items() if k not in ("velocity", "reward_type")}
+    task["parameters"] = {k: v for k, v in task.get("parameters", {}).items()
+                          if k not in ("velocity", "reward_type") and k not in ignored_env}
     shared["task"] = task
-    hyper = config.get("hyperparameters", {}) if isinstance(config.get("hyperparameters"), dict) else {}
-    shared["replay_overrides"] = {k: v for k, v in hyper.items() if k.startswith("replay.")}
+    if ignored_hyper:  # where a hyperparameter lands: a learner setting or an argument of the algorithm class
+        if isinstance(shared.get("learner"), dict):
+            shared["learner"] = {k: v for k, v in shared["learner"].items() if k not in ignored_hyper}
+        algorithm = dict(shared.get("algorithm", {}))
+        if isinstance(algorithm.get("arguments"), dict):
+            algorithm["arguments"] = {k: v for k, v in algorithm["arguments"].items() if k not in ignored_hyper}
+        shared["algorithm"] = algorithm
+    shared["replay_overrides"] = {k: v for k, v in request["hyperparameters"].items() if k.startswith("replay.")}
     # the request's own fields, for the report's schedule line (they add nothing to the comparison)
-    shared.update({k: config.get(k) for k in ("algo", "epochs", "episodes_per_epoch", "test_episodes",
-                                              "hyperparameters", "env_kwargs")})
+    shared.update(request)
     return json.dumps(shared, sort_keys=True, default=str)
+
+
+def variant_of(config: dict, variants) -> str | None:
+    """Which of ``variants`` (the grid's, for this run's method) a stored run belongs to.
+
+    The variant whose settings its request carries, all of them; "" (the grid's own cell) when
+    it carries none of any variant's; None when it carries some but not all (no cell of the grid).
+    """
+    request = {"hyperparameters": config.get("hyperparameters") or {}, "env_kwargs": config.get("env_kwargs") or {}}
+    touched = False
+    for variant in variants:
+        settings = variant.settings
+        pairs = [(kind, k, v) for kind, values in settings.items() for k, v in values.items()]
+        if all(k in request[kind] and _same(request[kind][k], v) for kind, k, v in pairs):
+            return variant.name
+        touched |= any(k in request[kind] for kind, k, _ in pairs)
+    return None if touched else ""
+
+
+def _same(a, b) -> bool:
+    return json.dumps(a, sort_keys=True, default=str) == json.dumps(b, sort_keys=True, default=str)
 
 
 def is_smoke(config: dict) -> bool:
@@ -103,6 +148,7 @@ def _read_run(folder: Path) -> pd.DataFrame:
     metrics["epochs_done"] = len(metrics)
     metrics["complete"] = len(metrics) >= epochs
     metrics["failed"] = (folder / store.FAILED).exists()
+    metrics["config"] = [config] * len(metrics)  # one dict shared by the run's rows: variants are read from it
     metrics["velocity"] = metrics["velocity"].astype(float)
     metrics["seed"] = metrics["seed"].astype(int)
     metrics["epoch"] = metrics["epoch"].astype(int)
@@ -154,6 +200,8 @@ class Selection:
     def runs(self) -> pd.DataFrame:
         """One row per run: run_id, method, seed, epochs_done, epochs_planned, complete, failed."""
         cols = ["run_id", "task", "velocity", "method", "seed", "epochs_done", "epochs_planned", "complete", "failed"]
+        if "variant" in self.frame.columns:
+            cols.append("variant")
         if self.frame.empty:
             return pd.DataFrame(columns=cols)
         return self.frame.drop_duplicates("run_id")[cols].reset_index(drop=True)
@@ -168,36 +216,76 @@ def _describe_schedule(key: str) -> str:
     return text
 
 
-def select(frame: pd.DataFrame, task: str, velocity: float | None, methods) -> Selection:
-    """The runs of ``task`` at ``velocity`` (None: the task's default) for ``methods``, one schedule only."""
+def select(frame: pd.DataFrame, task: str, velocity: float | None, methods, variants: dict | None = None,
+           request: dict | None = None) -> Selection:
+    """The runs of ``task`` at ``velocity`` (None: the task's default) for ``methods``, one schedule only.
+
+    ``variants``: method -> the grid's variants of it (``grid.Variant``); the chosen rows get a
+    ``variant`` column ("" for the grid's own cells). ``request``: the grid's own overrides
+    ({"hyperparameters": ..., "env_kwargs": ...}); given, runs with other overrides are left out.
+    """
     if frame.empty:
         return Selection(frame.iloc[0:0], None)
+    variants = variants or {}
     velocity = default_velocity(task) if velocity is None else velocity
     mask = (frame["task"] == task) & frame["method"].isin(list(methods))
     mask &= frame["velocity"].map(lambda v: same_velocity(v, velocity))
     rows = frame[mask]
     if rows.empty:
         return Selection(rows, None)
+    ignore = frozenset((kind, name) for vs in variants.values() for v in vs for kind, values in v.settings.items()
+                       for name in values)
     runs = rows.drop_duplicates("run_id")
+    run_variant, run_key = {}, {}
+    for run in runs.itertuples():
+        config = run.config if isinstance(run.config, dict) else {}
+        run_variant[run.run_id] = variant_of(config, variants.get(run.method, ()))
+        run_key[run.run_id] = _schedule_key(config, ignore) if ignore else run.schedule
+    rows = rows.assign(variant=rows["run_id"].map(run_variant), schedule=rows["run_id"].map(run_key))
+    rows = rows[rows["variant"].notna()]
+    runs = rows.drop_duplicates("run_id")
+    if rows.empty:
+        return Selection(rows, None)
     scores = []
     for key, group in runs.groupby("schedule"):
-        cells = len(group.drop_duplicates(["method", "seed"]))
+        cells = len(group.drop_duplicates(["method", "variant", "seed"]))
         planned = float(group["epochs_planned"].max()) * float(group["episodes_per_epoch"].fillna(1).max())
         reference = not bool(group["smoke"].any())
-        scores.append((reference, cells, planned, key))
+        scores.append((_requested(key, request), reference, cells, planned, key))
     scores.sort(reverse=True)
-    chosen = scores[0][-1]
+    chosen = scores[0][-1] if scores[0][0] else None
     ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)}"
-               f"{'' if reference else ', smoke'})" for reference, _, _, key in scores[1:]]
+               f"{'' if reference else ', smoke'})" for _, reference, _, _, key in scores if key != chosen]
     return Selection(rows[rows["schedule"] == chosen], chosen, ignored)
 
 
-def curves(selection: Selection, method: str, x: str = "epochs") -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _requested(key: str, request: dict | None) -> bool:
+    """Whether a schedule's request carries the grid's own overrides (with ``--smoke``'s added, for a smoke run);
+    True for any schedule when there is no grid to match."""
+    from ..baselines.methods import ALGOS
+
+    if request is None:
+        return True
+    d = json.loads(key)
+    algo = ALGOS.get(str(d.get("algo")))
+    smoke = algo.smoke.get("hyperparameters", {}) if algo is not None else {}
+    hyper = dict(request.get("hyperparameters") or {})
+    return _same(d.get("env_kwargs") or {}, request.get("env_kwargs") or {}) and any(
+        _same(d.get("hyperparameters") or {}, h) for h in (hyper, {**hyper, **smoke}))
+
+
+def curves(selection: Selection, method: str, x: str = "epochs", variant: str | None = None
+           ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """(x values, seeds x points matrix of test success with NaN where a run has no such epoch, run_ids).
 
     ``x="epochs"``: epochs trained (1, 2, ...); ``x="episodes"``: training episodes so far.
+    ``variant``: the runs of that variant of the method (None: the grid's own cell).
     """
     rows = selection.frame[selection.frame["method"] == method]
+    if "variant" in rows.columns:
+        rows = rows[rows["variant"] == (variant or "")]
+    elif variant:
+        rows = rows.iloc[0:0]
     if rows.empty:
         return np.zeros(0), np.zeros((0, 0)), []
     run_ids = sorted(rows["run_id"].unique(), key=lambda r: (int(rows[rows["run_id"] == r]["seed"].iloc[0]), r))

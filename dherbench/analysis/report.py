@@ -16,11 +16,21 @@ region, *contradicted* when the whole CI lies outside it, *inconclusive*
 otherwise; it has no data when a cell it needs has fewer than 2 complete seeds.
 A claim is contradicted if any test is, supported if every test is, and
 inconclusive otherwise ("no data: ..." when tests lack data).
+
+Claims about Figure 3 get two verdicts: *like for like* (every method sees the
+live goal: the grid's own cells) and *as published* (the paper's baselines
+read the goal at reset, its ``published`` variant, beside DHER live). A cell
+of a test names its variant as a third element: ("3a", "her", "published").
+The section "Why the paper's Figure 3 looks as it does" tests the goal-view
+hypothesis the same way and says what the data show, "no" included.
+
+The report is a function of the stored runs and the code: the same runs give
+the same bytes (no clock, and the commit named is the last one that changed
+the analysis code or the grids, not the checkout's head).
 """
 
 from __future__ import annotations
 
-import datetime
 import importlib.metadata
 import math
 import subprocess
@@ -52,8 +62,8 @@ class Test:
     label: str
     kind: str  # greater (a - b > 0), below / above (a or a - b against threshold), close (|a - b| < threshold)
     metric: str | float  # "final", "auc", "early", or an x value (success at that epoch / episode)
-    a: tuple[tuple[str, str], ...]
-    b: tuple[tuple[str, str], ...] = ()
+    a: tuple[tuple, ...]  # cells (figure id, method) or (figure id, method, variant)
+    b: tuple[tuple, ...] = ()
     threshold: float = 0.0
     note: str = ""
 
@@ -62,8 +72,10 @@ class Test:
 class Claim:
     number: int
     text: str
-    tests: tuple[Test, ...]
+    tests: tuple[Test, ...]  # like for like: the grid's own cells
     reading: str  # how the claim was turned into tests
+    published: tuple[Test, ...] = ()  # as published: the baselines' ``published`` variant where the grid has one
+    published_reading: str = ""
 
 
 def _d(method: str) -> str:
@@ -74,21 +86,45 @@ def _q(method: str) -> str:
     return METHODS[method].legend("dqn")
 
 
-def _cells(figures, method):
-    return tuple((f, method) for f in figures)
+def _cells(figures, method, variant=None):
+    return tuple((f, method) if variant is None else (f, method, variant) for f in figures)
 
 
 ROBOT = ("3a", "3b", "3c")
+PUBLISHED = "published"  # fig3's variant: the baselines as the paper ran them (goal read at reset)
+GOAL_VIEW_BASELINES = ("plain", "her")  # the baselines fig3 runs in both goal views
+
+
+def _as_published(method: str) -> str | None:
+    return PUBLISHED if method in GOAL_VIEW_BASELINES else None
+
+
+def _claim1(published: bool) -> tuple[Test, ...]:
+    tests = []
+    for f in ROBOT:
+        for b in ("plain", "her", "dense", "dense2"):
+            variant = _as_published(b) if published else None
+            cell = (f, b) if variant is None else (f, b, variant)
+            name = _d(b) + (" as published" if variant else "")
+            tests.append(Test(f"{f}: DHER > {name}", "greater", "final", ((f, "dher"),), (cell,)))
+    return tuple(tests)
+
 CLAIMS: tuple[Claim, ...] = (
     Claim(1, "Fig. 3: DHER outperforms all baselines on the three robotic tasks; the baselines do not catch up "
              "after thousands of iterations.",
-          tuple(Test(f"{f}: DHER > {_d(b)}", "greater", "final", ((f, "dher"),), ((f, b),))
-                for f in ROBOT for b in ("plain", "her", "dense", "dense2")),
+          _claim1(published=False),
           "final success of DHER above each baseline's, on each of the three tasks (12 tests; "
-          "final success because the claim is about where training ends)."),
+          "final success because the claim is about where training ends); every method sees the live goal.",
+          _claim1(published=True),
+          "the same 12 tests with DDPG and DDPG+HER as published (the goal read at reset); the dense-reward "
+          "baselines run only with the live goal, which can only help them."),
     Claim(2, "Vanilla DDPG is slightly better than DDPG+HER on these tasks.",
           (Test("3a-3c pooled: DDPG > DDPG+HER", "greater", "final", _cells(ROBOT, "plain"), _cells(ROBOT, "her")),),
-          "final success of DDPG minus DDPG+HER, averaged over the three tasks (seeds resampled within each task)."),
+          "final success of DDPG minus DDPG+HER, averaged over the three tasks (seeds resampled within each task); "
+          "both see the live goal.",
+          (Test("3a-3c pooled: DDPG > DDPG+HER, both as published", "greater", "final",
+                _cells(ROBOT, "plain", PUBLISHED), _cells(ROBOT, "her", PUBLISHED)),),
+          "the same difference with both baselines as published (the goal read at reset)."),
     Claim(3, "Dense and dense-2 rewards do not work well.",
           tuple(Test(f"{f}: {_d(m)} < {WORKS}", "below", "final", ((f, m),), threshold=WORKS)
                 for f in ROBOT for m in ("dense", "dense2")),
@@ -97,7 +133,11 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(4, "DHER learns faster on Dy-Reaching and Dy-Circling than on Dy-Pushing.",
           (Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)),
            Test("AUC DHER: 3b > 3c", "greater", "auc", (("3b", "dher"),), (("3c", "dher"),))),
-          "\"learns faster\": a larger area under the success curve (same schedule on both sides)."),
+          "\"learns faster\": a larger area under the success curve (same schedule on both sides).",
+          (Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)),
+           Test("AUC DHER: 3b > 3c", "greater", "auc", (("3b", "dher"),), (("3c", "dher"),))),
+          "DHER sees the live goal in both readings (the companion code's rollout), so both verdicts rest on the "
+          "same runs."),
     Claim(5, "v = 0.001: DHER reaches a good result around epoch 5, about 15% better than at v = 0.011.",
           (Test(f"fig 4: DHER success at epoch 5 > {WORKS}", "above", 5.0, (("4", "dher"),), threshold=WORKS),
            Test("final DHER: v=0.001 (fig 4) > v=0.011 (fig 3a)", "greater", "final", (("4", "dher"),),
@@ -153,14 +193,24 @@ class ClaimResult:
     claim: Claim
     verdict: str
     tests: list[TestResult]
+    published_verdict: str | None = None  # None: the claim has one reading only
+    published: list[TestResult] = field(default_factory=list)
 
     @property
     def headline(self) -> str:
-        if self.verdict == "inconclusive":
-            missing = [m for t in self.tests for m in t.missing]
-            if missing:
-                return f"inconclusive (no data: {_group_missing(missing)})"
-        return self.verdict
+        return _headline(self.verdict, self.tests)
+
+    @property
+    def published_headline(self) -> str:
+        return "-" if self.published_verdict is None else _headline(self.published_verdict, self.published)
+
+
+def _headline(verdict: str, tests: list[TestResult]) -> str:
+    if verdict == "inconclusive":
+        missing = [m for t in tests for m in t.missing]
+        if missing:
+            return f"inconclusive (no data: {_group_missing(missing)})"
+    return verdict
 
 
 def _group_missing(missing: list[tuple[str, str, str]]) -> str:
@@ -190,16 +240,18 @@ def _run_scores(x: np.ndarray, y: np.ndarray, metric) -> float:
     return float(y[int(np.argmin(np.abs(x - target)))])
 
 
-def cell_scores(data: FigureData, method: str, metric) -> np.ndarray:
-    """Per complete run of ``method`` in a figure: its score (NaN where the metric does not reach)."""
-    for m in data.methods:
-        if m.method == method:
-            return np.array([_run_scores(m.x, m.matrix[i], metric) for i, c in enumerate(m.complete) if c])
-    return np.zeros(0)
+def cell_scores(data: FigureData, method: str, metric, variant: str | None = None) -> np.ndarray:
+    """Per complete run of ``method`` (or of its ``variant``) in a figure: its score (NaN where the metric does
+    not reach)."""
+    m = data.cell(method, variant)
+    if m is None:
+        return np.zeros(0)
+    return np.array([_run_scores(m.x, m.matrix[i], metric) for i, c in enumerate(m.complete) if c])
 
 
-def _legend(data: FigureData, method: str) -> str:
-    return next((m.legend for m in data.methods if m.method == method), method)
+def _legend(data: FigureData, method: str, variant: str | None = None) -> str:
+    m = data.cell(method, variant)
+    return m.legend if m is not None else method + (f" ({variant})" if variant else "")
 
 
 def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
@@ -207,15 +259,16 @@ def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
     schedules = set()
     for side in (test.a, test.b):
         row = []
-        for figure_id, method in side:
+        for figure_id, method, *variant in side:
+            variant = variant[0] if variant else None
             data = figures[figure_id]
-            scores = cell_scores(data, method, test.metric)
+            scores = cell_scores(data, method, test.metric, variant)
             valid = scores[~np.isnan(scores)]
             if len(valid) < MIN_SEEDS:
                 why = f"fewer than {MIN_SEEDS} complete seeds"
                 if len(scores) and not len(valid):
                     why = f"runs end before x = {test.metric:g}"
-                missing.append((figure_id, _legend(data, method), why))
+                missing.append((figure_id, _legend(data, method, variant), why))
             row.append(valid)
             if data.selection is not None and data.selection.schedule is not None:
                 schedules.add(data.selection.schedule)
@@ -258,8 +311,54 @@ def evaluate_claims(figures: dict[str, FigureData]) -> list[ClaimResult]:
     results = []
     for claim in CLAIMS:
         tests = [evaluate_test(t, figures) for t in claim.tests]
-        results.append(ClaimResult(claim, combine(tests), tests))
+        published = [evaluate_test(t, figures) for t in claim.published]
+        results.append(ClaimResult(claim, combine(tests), tests, combine(published) if published else None,
+                                   published))
     return results
+
+
+# The goal-view hypothesis: the paper's Figure 3 compares baselines that read the goal at reset (OpenAI
+# Baselines' rollout) with a DHER that reads it every step (the companion code's rollout).
+def _pooled(a_method, a_variant, b_method, b_variant) -> tuple[tuple, tuple]:
+    return _cells(ROBOT, a_method, a_variant), _cells(ROBOT, b_method, b_variant)
+
+
+HYPOTHESIS: tuple[Test, ...] = tuple(
+    Test(f"3a-3c pooled: {_d(b)} live > {_d(b)} as published", "greater", "final", *_pooled(b, None, b, PUBLISHED))
+    for b in GOAL_VIEW_BASELINES) + tuple(
+    Test(f"3a-3c pooled: DHER > {_d(b)} as published", "greater", "final", *_pooled("dher", None, b, PUBLISHED))
+    for b in GOAL_VIEW_BASELINES) + tuple(
+    Test(f"3a-3c pooled: DHER > {_d(b)} live", "greater", "final", *_pooled("dher", None, b, None))
+    for b in GOAL_VIEW_BASELINES)
+
+
+def hypothesis_finding(results: list[TestResult]) -> str:
+    """What the hypothesis tests say, in words; "no" when the data say no."""
+    by = {r.test.label: r.verdict for r in results}
+    hurt = [by[t.label] for t in HYPOTHESIS[0:2]]
+    beats_published = [by[t.label] for t in HYPOTHESIS[2:4]]
+    beats_live = [by[t.label] for t in HYPOTHESIS[4:6]]
+    if any(v == "no data" for v in by.values()):
+        missing = _group_missing([m for r in results for m in r.missing])
+        return (f"**Not decided yet**: the cells it needs lack complete runs ({missing}). "
+                "`dherbench run goalview --dry-run` says what is left.")
+    if all(v == "supported" for v in hurt) and all(v == "supported" for v in beats_published):
+        if all(v == "supported" for v in beats_live):
+            return ("**Partly.** Reading the goal at reset costs both baselines final success, and DHER beats the "
+                    "baselines as published, but DHER also beats them like for like: the goal view widens the "
+                    "paper's gap without making all of it.")
+        return ("**Yes.** Reading the goal at reset costs both baselines final success, and DHER beats them as "
+                "published but not like for like: the gap in the paper's Figure 3 is what the goal view makes, not "
+                "what DHER's replay adds.")
+    if all(v == "contradicted" for v in hurt):
+        return ("**No.** The baselines do no better with the live goal than as published: the goal view does not "
+                "explain the paper's Figure 3.")
+    if all(v == "supported" for v in hurt):
+        return ("**The goal view matters, DHER's edge over the blind baselines is not shown.** Both baselines lose "
+                "final success when they read the goal at reset, but DHER's advantage over them as published is not "
+                "established at these seeds.")
+    return ("**Not shown.** The intervals do not establish that reading the goal at reset costs the baselines final "
+            "success (see the tests); with more seeds the answer may change.")
 
 
 def versions() -> dict[str, str]:
@@ -277,13 +376,20 @@ def versions() -> dict[str, str]:
     return found
 
 
+ANALYSIS_PATHS = ("dherbench/analysis", "dherbench/sweeps", "dherbench/baselines/methods.py",
+                  "dherbench/environments/registry.py")  # the code a report is a function of (besides the runs)
+
+
 def git_commit() -> str:
+    """The last commit that changed the analysis code or the grids (not HEAD: committing a run does not change
+    what a report of the same runs says), and whether the code has uncommitted changes."""
     root = Path(__file__).resolve().parents[2]
     if not (root / "pyproject.toml").is_file():  # an installed package: any repository around it is not ours
         return "unknown (an installed package, not a checkout)"
     try:
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
-        if sha.returncode != 0:
+        sha = subprocess.run(["git", "log", "-1", "--format=%H", "--", *ANALYSIS_PATHS], cwd=root,
+                             capture_output=True, text=True, timeout=10)
+        if sha.returncode != 0 or not sha.stdout.strip():
             return "unknown (not a git checkout)"
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "dherbench", "sweeps",
                                 "pyproject.toml"], cwd=root, capture_output=True, text=True, timeout=10)
@@ -350,22 +456,73 @@ def write_report(results_dir: str | Path, fmt: str = "png") -> ReportResult:
     drawn = make_figures(results_dir, fmt=fmt, frame=frame)
     figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task is not None}
     claims = evaluate_claims(figures)
-    text = render_markdown(results_dir, frame, figures, claims, drawn, fmt)
+    hypothesis = [evaluate_test(t, figures) for t in HYPOTHESIS]
+    text = render_markdown(results_dir, frame, figures, claims, drawn, fmt, hypothesis)
     path = results_dir / "REPORT.md"
     store.atomic_write(path, lambda tmp: tmp.write_text(text))
     return ReportResult(path, claims, drawn)
 
 
+def _goal_view_table(figures: dict[str, FigureData]) -> list[str]:
+    """Per task and baseline: final success live and as published, and DHER's, with their differences."""
+    lines = ["| task | baseline | live goal | as published | live - as published | DHER | DHER - as published | "
+             "DHER - live |", "|---|---|---|---|---|---|---|---|"]
+    for f in ROBOT:
+        data = figures[f]
+        dher = cell_scores(data, "dher", "final")
+        for b in GOAL_VIEW_BASELINES:
+            live, published = cell_scores(data, b, "final"), cell_scores(data, b, "final", PUBLISHED)
+            diff = (lambda x, y: stats.pooled_difference([(x, y)]).format() if len(x) and len(y) else "-")
+            lines.append(f"| {data.spec.title.split(': ')[1].split(',')[0]} | {_d(b)} | {stats.mean(live).format()} "
+                         f"({len(live)}) | {stats.mean(published).format()} ({len(published)}) | "
+                         f"{diff(live, published)} | {stats.mean(dher).format()} ({len(dher)}) | "
+                         f"{diff(dher, published)} | {diff(dher, live)} |")
+    return lines
+
+
+def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -> list[str]:
+    schedule = _schedule_line(figures["3a"])
+    return [
+        "## Why the paper's Figure 3 looks as it does",
+        "",
+        "The paper takes DDPG and DDPG+HER from OpenAI Baselines, whose rollout reads the goal once, at reset: the "
+        "policy's input, the stored transitions, the learning rewards and the relabelling all use where the goal "
+        "was, not where it is. DHER comes from the companion code, whose rollout reads the goal after every step. "
+        "The hypothesis: the paper's Figure 3 compares blind baselines with a seeing DHER. Here every method runs "
+        "with the live goal (the grid's own cells) and the two baselines run again as published "
+        "(`goal_view=initial`; test success is always measured on the real moving goal).",
+        "",
+        f"{schedule} Final success per run as above; cells show the mean [95% CI] (complete seeds), differences "
+        "resample each side's seeds on their own.",
+        "",
+        *_goal_view_table(figures),
+        "",
+        "| test | estimate [95% CI] | P(improvement) [95% CI] | seeds | result |", "|---|---|---|---|---|",
+        *[_format_hypothesis_test(r) for r in hypothesis],
+        "",
+        f"What the data show: {hypothesis_finding(hypothesis)}",
+        "",
+    ]
+
+
+def _format_hypothesis_test(r: TestResult) -> str:
+    if r.estimate is None:
+        return f"| {r.test.label} | - | - | - | **{r.verdict}** |"
+    poi = r.poi.format(2) if r.poi is not None else "-"
+    return (f"| {r.test.label} | {r.estimate.format(3)} | {poi} | {', '.join(str(n) for n in r.estimate.n)} | "
+            f"**{r.verdict}** |")
+
+
 def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, FigureData], claims, drawn,
-                    fmt: str) -> str:
-    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+                    fmt: str, hypothesis: list[TestResult] | None = None) -> str:
     n_runs = frame["run_id"].nunique() if not frame.empty else 0
     n_complete = frame.drop_duplicates("run_id")["complete"].astype(bool).sum() if not frame.empty else 0
+    hypothesis = [evaluate_test(t, figures) for t in HYPOTHESIS] if hypothesis is None else hypothesis
     out = [
         "# DHER reproduction report",
         "",
-        f"Generated {now} from `{results_dir}` ({n_runs} runs with metrics, {n_complete} complete) by "
-        f"`dherbench report`, commit `{git_commit()}`.",
+        f"Generated by `dherbench report` from `{results_dir}` ({n_runs} runs with metrics, {n_complete} complete); "
+        f"analysis code and grids as of commit `{git_commit()}`. The same runs give the same report.",
         "",
         "| package | version |", "|---|---|",
         *[f"| {k} | {v} |" for k, v in versions().items()],
@@ -399,9 +556,14 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "",
         "## Verdicts",
         "",
-        "| claim | verdict |", "|---|---|",
-        *[f"| {c.claim.number}. {c.claim.text} | **{c.headline}** |" for c in claims],
+        "*Like for like*: every method sees the live goal. *As published*: DDPG and DDPG+HER read the goal at reset, "
+        "as the paper's OpenAI Baselines did, beside DHER live (claims about Figure 3 only).",
         "",
+        "| claim | like for like | as published |", "|---|---|---|",
+        *[f"| {c.claim.number}. {c.claim.text} | **{c.headline}** | "
+          f"{'-' if c.published_verdict is None else f'**{c.published_headline}**'} |" for c in claims],
+        "",
+        *_why_figure3(figures, hypothesis),
     ]
     drawn_by_id = {d.id: d for d in drawn}
     for fid, spec in FIGURES.items():
@@ -410,25 +572,33 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         out += [f"## {spec.title}{state}", ""]
         if result is not None:
             out += [f"![{spec.title}](figures/{result.path.name})", ""]
-        if spec.task is None:
+        if spec.kind == "overview":
             out += ["Final success per method, task and velocity over every stored run (complete runs only).", ""]
+        elif spec.kind == "final":
+            out += ["Final success of each complete run and the mean with its interval, per task; the numbers are in "
+                    "\"Why the paper's Figure 3 looks as it does\".", ""]
         else:
             data = figures[fid]
             out += [_schedule_line(data), "", *_figure_table(data), ""]
         if result is not None and (result.missing or result.notes):
             out += ["Missing or left out:", "", *[f"- {line}" for line in result.missing + result.notes], ""]
     out += ["## The claims, test by test", ""]
+    header = ["| test | metric | estimate [95% CI] | P(improvement) [95% CI] | seeds | result | notes |",
+              "|---|---|---|---|---|---|---|"]
     for c in claims:
+        like = "Like for like: " if c.published_verdict is not None else ""
         out += [
             f"### Claim {c.claim.number}: {c.claim.text}",
             "",
-            f"**Verdict: {c.headline}.** Reading: {c.claim.reading}",
+            f"**{like or 'Verdict: '}{c.headline}.** Reading: {c.claim.reading}",
             "",
-            "| test | metric | estimate [95% CI] | P(improvement) [95% CI] | seeds | result | notes |",
-            "|---|---|---|---|---|---|---|",
+            *header,
             *[_format_test(r) for r in c.tests],
             "",
         ]
+        if c.published_verdict is not None:
+            out += [f"**As published: {c.published_headline}.** Reading: {c.claim.published_reading}", "",
+                    *header, *[_format_test(r) for r in c.published], ""]
     skipped = frame.attrs.get("skipped", [])
     out += ["## Data problems", ""]
     out += [f"- skipped unreadable run: {line}" for line in skipped] or ["None: every stored run could be read."]
@@ -436,5 +606,5 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
     return "\n".join(out)
 
 
-__all__ = ["CLAIMS", "Claim", "ClaimResult", "Test", "TestResult", "evaluate_claims", "write_report", "versions",
-           "git_commit"]
+__all__ = ["CLAIMS", "HYPOTHESIS", "Claim", "ClaimResult", "Test", "TestResult", "evaluate_claims", "write_report",
+           "versions", "git_commit", "hypothesis_finding"]

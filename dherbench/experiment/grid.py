@@ -3,6 +3,18 @@
 A grid names tasks, methods, velocities and a seed count; expansion crosses
 them, drops the cells a task cannot run (with the reason), and de-duplicates
 by run_id, so a run that two grids share is computed once.
+
+A grid's ``[variants.NAME]`` tables name cells whose settings differ from the
+rest: some of its methods run again with overrides of their own (Figure 3's
+baselines under ``goal_view = "initial"``, "as published"). A variant is a
+cell like any other: same tasks, velocities and seeds, its own runs, drawn as
+a curve of its own.
+
+Runs come out seed-major: seed 0 of every cell, then seed 1, and so on;
+within a seed, cells in the grid's order (each method followed by its
+variants) and tasks inside each cell. Whatever has finished when a grid is
+stopped is then a figure of every task, with the grid's first-listed cells
+first.
 """
 
 from __future__ import annotations
@@ -20,8 +32,36 @@ from .config import RunConfig
 # the paper's grids ship as package data, so an installed dherbench finds them from any directory
 SWEEPS_DIR = files("dherbench") / "sweeps"
 _KEYS = {"description", "figures", "tasks", "methods", "velocities", "seeds", "schedule", "hyperparameters",
-         "env_kwargs", "algo"}
+         "env_kwargs", "algo", "variants", "base_label"}
 _SCHEDULE_KEYS = {"epochs", "episodes_per_epoch", "test_episodes"}
+_VARIANT_KEYS = {"label", "description", "methods", "hyperparameters", "env_kwargs"}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Cells of some methods run again with settings of their own (a grid's ``[variants.NAME]``)."""
+
+    name: str
+    label: str  # how a legend names it, e.g. "as published"
+    methods: tuple[str, ...]
+    hyperparameters: dict = field(default_factory=dict)
+    env_kwargs: dict = field(default_factory=dict)
+    description: str = ""
+
+    @property
+    def settings(self) -> dict:
+        """What tells its runs apart: {"hyperparameters": {...}, "env_kwargs": {...}}."""
+        return {"hyperparameters": dict(self.hyperparameters), "env_kwargs": dict(self.env_kwargs)}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One curve of a grid: a task, a method, a velocity, and the variant it runs under (None: the grid's own)."""
+
+    task: str
+    method: str
+    velocity: float | None
+    variant: str | None = None
 
 
 @dataclass(frozen=True)
@@ -37,7 +77,19 @@ class Grid:
     algo: str | None = None
     description: str = ""
     figures: tuple[str, ...] = ()
+    variants: tuple[Variant, ...] = ()
+    base_label: str = ""  # how a legend names the cells without a variant where a method has variants
     source: str = ""  # the file it was read from (for error messages); "" when built on the fly
+
+    def variants_of(self, method: str) -> tuple[Variant, ...]:
+        return tuple(v for v in self.variants if method in v.methods)
+
+    def variant(self, name: str) -> Variant:
+        for v in self.variants:
+            if v.name == name:
+                return v
+        raise ValueError(f"grid {self.name} has no variant {name!r}; its variants: "
+                         f"{', '.join(v.name for v in self.variants) or 'none'}")
 
 
 def available_grids() -> list[str]:
@@ -75,10 +127,11 @@ def load_grid(name_or_path: str | Path) -> Grid:
         raise ValueError(f"grid {path}: unknown schedule keys {sorted(bad_schedule)}; "
                          f"valid: {', '.join(sorted(_SCHEDULE_KEYS))}")
     try:
+        methods = tuple(get_method(m).name for m in data["methods"])
         grid = Grid(
             name=Path(name_or_path).stem,
             tasks=tuple(get_task(t).name for t in data["tasks"]),
-            methods=tuple(get_method(m).name for m in data["methods"]),
+            methods=methods,
             velocities=tuple(check_positive("velocity", v) for v in data.get("velocities", ())),
             seeds=data.get("seeds", 5),
             schedule=dict(data.get("schedule", {})),
@@ -87,11 +140,45 @@ def load_grid(name_or_path: str | Path) -> Grid:
             algo=get_algo(data["algo"]).name if "algo" in data else None,
             description=data.get("description", ""),
             figures=tuple(data.get("figures", ())),
+            variants=tuple(_variant(name, table, methods) for name, table in data.get("variants", {}).items()),
+            base_label=data.get("base_label", ""),
             source=str(path),
         )
     except ValueError as error:
         raise ValueError(f"grid {path}: {error}") from None
     return grid
+
+
+def _variant(name: str, table: dict, methods: tuple[str, ...]) -> Variant:
+    """One ``[variants.NAME]`` table, checked key by key; its methods must be the grid's."""
+    where = f"variants.{name}"
+    if not isinstance(table, dict):
+        raise ValueError(f"'{where}' must be a table with {', '.join(sorted(_VARIANT_KEYS))}, got {table!r}")
+    unknown = set(table) - _VARIANT_KEYS
+    if unknown:
+        raise ValueError(f"unknown keys {sorted(unknown)} in '{where}'; valid keys: {', '.join(sorted(_VARIANT_KEYS))}")
+    for key in ("label", "description"):
+        if not isinstance(table.get(key, ""), str):
+            raise ValueError(f"'{where}.{key}' must be a string, got {table[key]!r}")
+    names = table.get("methods")
+    if not _is_list_of(lambda v: isinstance(v, str))(names) or not names:
+        raise ValueError(f"'{where}.methods' must be a non-empty list of the grid's methods "
+                         f"({', '.join(methods)}), got {names!r}")
+    variant_methods = tuple(get_method(m).name for m in names)
+    foreign = [m for m in variant_methods if m not in methods]
+    if foreign:
+        raise ValueError(f"'{where}.methods' names {', '.join(foreign)}, not among the grid's methods "
+                         f"({', '.join(methods)})")
+    settings = {}
+    for key in ("hyperparameters", "env_kwargs"):
+        value = table.get(key, {})
+        if not isinstance(value, dict):
+            raise ValueError(f"'{where}.{key}' must be a table of NAME = VALUE, got {value!r}")
+        settings[key] = dict(value)
+    if not any(settings.values()):
+        raise ValueError(f"'{where}' sets nothing: give it hyperparameters or env_kwargs of its own")
+    return Variant(name, table.get("label") or name, variant_methods, settings["hyperparameters"],
+                   settings["env_kwargs"], table.get("description", ""))
 
 
 def _is_int(value) -> bool:
@@ -118,6 +205,8 @@ _TYPES = {
     "hyperparameters": (lambda v: isinstance(v, dict), "a table of NAME = VALUE overrides"),
     "env_kwargs": (lambda v: isinstance(v, dict), "a table of task parameters NAME = VALUE"),
     "algo": (lambda v: isinstance(v, str), "an algorithm name, e.g. \"ddpg\""),
+    "variants": (lambda v: isinstance(v, dict), "a table of [variants.NAME] tables"),
+    "base_label": (lambda v: isinstance(v, str), "a string"),
 }
 
 
@@ -163,11 +252,18 @@ def sweep_grid(factor: str, task: str | None = None, values: str | None = None, 
 
 def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False,
            resolve: bool = True) -> tuple[list[RunConfig], list[str]]:
-    """(runs, skipped cells with reasons). Runs are resolved, unique by run_id, in grid order.
+    """(runs, skipped cells with reasons). Runs are resolved, unique by run_id, seed-major (module docstring).
 
     ``resolve=False`` gives the runs as requested (velocity filled in, nothing else): the
     grid's cells without importing the training stack, for analysis.
     """
+    cells, skipped = expand_cells(grid, seeds, epochs, smoke, resolve)
+    return [config for _, config in cells], skipped
+
+
+def expand_cells(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False,
+                 resolve: bool = True) -> tuple[list[tuple[Cell, RunConfig]], list[str]]:
+    """``expand``, with the cell each run belongs to."""
     n_seeds = (1 if smoke else grid.seeds) if seeds is None else seeds
     if isinstance(n_seeds, bool) or int(n_seeds) != n_seeds or n_seeds < 1:
         raise ValueError(f"seeds must be an integer >= 1, got {n_seeds!r}")
@@ -181,9 +277,14 @@ def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smok
         raise
 
 
+def _cell_settings(grid: Grid) -> list[tuple[str, Variant | None]]:
+    """(method, variant) in the grid's order: each method, then its variants."""
+    return [(method, variant) for method in grid.methods for variant in (None, *grid.variants_of(method))]
+
+
 def _expand(grid: Grid, n_seeds: int, epochs: int | None, smoke: bool, resolve: bool
-            ) -> tuple[list[RunConfig], list[str]]:
-    runs: dict[str, RunConfig] = {}
+            ) -> tuple[list[tuple[Cell, RunConfig]], list[str]]:
+    templates: list[tuple[Cell, dict]] = []  # every cell with the RunConfig fields of its runs but the seed
     skipped: list[str] = []
     for task_name in grid.tasks:
         task = get_task(task_name)
@@ -197,23 +298,30 @@ def _expand(grid: Grid, n_seeds: int, epochs: int | None, smoke: bool, resolve: 
             skipped += [f"{task.name} at velocity {v}: its goal path leaves the workspace "
                         f"(valid up to {limit:.4f})" for v in grid.velocities if v not in velocities]
         schedule = dict(grid.schedule)
-        hyper = dict(grid.hyperparameters)
         if smoke:
             schedule.update({k: v for k, v in algo.smoke.items() if k in _SCHEDULE_KEYS})
-            hyper.update(algo.smoke.get("hyperparameters", {}))
         if epochs is not None:
             schedule["epochs"] = epochs
-        for method in grid.methods:
+        for method, variant in _cell_settings(grid):
+            hyper = {**grid.hyperparameters, **(variant.hyperparameters if variant else {})}
+            if smoke:
+                hyper.update(algo.smoke.get("hyperparameters", {}))
+            # the grid's shared task parameters where they apply; a variant's own always (it names them)
+            env_kwargs = {**(grid.env_kwargs if task.grid_env_kwargs else {}), **(variant.env_kwargs if variant else {})}
             for velocity in velocities:
-                for seed in range(int(n_seeds)):
-                    config = RunConfig(
-                        task=task.name, method=method, seed=seed, algo=algo.name,
-                        velocity=task.parameters()["velocity"] if velocity is None else velocity,
-                        hyperparameters=tuple(sorted(hyper.items())),
-                        env_kwargs=tuple(sorted(grid.env_kwargs.items())) if task.grid_env_kwargs else (),
-                        **schedule,
-                    )
-                    if resolve:
-                        config = config.resolved()
-                    runs.setdefault(config.run_id if resolve else config, config)
+                velocity = task.parameters()["velocity"] if velocity is None else velocity
+                cell = Cell(task.name, method, velocity, variant.name if variant else None)
+                templates.append((cell, dict(task=task.name, method=method, algo=algo.name, velocity=velocity,
+                                             hyperparameters=tuple(sorted(hyper.items())),
+                                             env_kwargs=tuple(sorted(env_kwargs.items())), **schedule)))
+    # seed-major, then the grid's cell order, tasks inside a cell: an early stop leaves a figure of every task
+    order = {settings: k for k, settings in enumerate((m, v.name if v else None) for m, v in _cell_settings(grid))}
+    templates.sort(key=lambda t: order[(t[0].method, t[0].variant)])  # stable: task order kept inside a cell
+    runs: dict = {}
+    for seed in range(int(n_seeds)):
+        for cell, fields in templates:
+            config = RunConfig(seed=seed, **fields)
+            if resolve:
+                config = config.resolved()
+            runs.setdefault(config.run_id if resolve else config, (cell, config))
     return list(runs.values()), skipped
