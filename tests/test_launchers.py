@@ -21,6 +21,63 @@ def test_ray_launcher_runs_a_smoke_grid_on_a_local_two_cpu_cluster(tmp_path):
     assert {r["status"] for r in again} == {"skipped"}
 
 
+def _is_loopback(ip: str) -> bool:
+    import ipaddress
+
+    address = ipaddress.ip_address(ip.split("%")[0])
+    mapped = getattr(address, "ipv4_mapped", None)  # gRPC's IPv6 sockets show 127.0.0.1 as ::ffff:127.0.0.1
+    return (mapped or address).is_loopback
+
+
+def test_a_local_ray_listens_on_loopback_only_and_stops_with_the_launcher(tmp_path):
+    """While a run is in flight, no process of the private Ray (this process and all it started) listens
+    on a network address; when the launcher returns, those processes are gone."""
+    pytest.importorskip("ray")
+    psutil = pytest.importorskip("psutil")  # Ray ships its own copy (ray/thirdparty_files), on the path once imported
+    runs, _ = expand(load_grid("herplus"), smoke=True)
+    this = psutil.Process()
+    listening, processes = set(), {}
+
+    def look(update):
+        if not update["pending"]:
+            return
+        for process in [this, *this.children(recursive=True)]:
+            try:
+                name, sockets = process.name(), process.net_connections(kind="tcp")
+            except psutil.Error:  # it ended between the listing and the look
+                continue
+            processes.setdefault(process.pid, process)
+            listening.update((name, s.laddr.ip, s.laddr.port) for s in sockets if s.status == psutil.CONN_LISTEN)
+
+    results = launch(runs[:1], tmp_path, jobs=1, launcher="ray", on_update=look)
+    assert [r["status"] for r in results] == ["done"]
+    names = {name for name, _, _ in listening}
+    assert {"gcs_server", "raylet", "ray::run_one"} <= names, listening  # it saw Ray's servers and the run's worker
+    assert [entry for entry in listening if not _is_loopback(entry[1])] == []
+    _, alive = psutil.wait_procs([p for pid, p in processes.items() if pid != this.pid], timeout=20)
+
+    def running(process):  # a zombie that no one has reaped yet holds no socket and runs nothing
+        try:
+            return process.status() != psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return False
+
+    assert [p for p in alive if running(p)] == []
+
+
+def test_a_private_ray_off_loopback_is_said_in_one_line(capsys):
+    """Should a Ray ignore the loopback setting, ``--launcher ray`` says so instead of exposing it silently."""
+    from dherbench.experiment.launchers import _say_if_on_network
+
+    for loopback in ("127.0.0.1", "::1"):
+        _say_if_on_network(loopback, "2.61.0")
+    assert capsys.readouterr().err == ""
+    _say_if_on_network("192.0.2.2", "2.61.0")
+    err = capsys.readouterr().err
+    assert err.startswith("warning: Ray 2.61.0 put this machine's private Ray on 192.0.2.2, not on loopback")
+    assert len(err.splitlines()) == 1
+
+
 def test_slurm_launcher_through_submitit_local_executor(tmp_path):
     pytest.importorskip("submitit")
     runs, _ = expand(load_grid("herplus"), smoke=True)

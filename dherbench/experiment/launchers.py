@@ -14,6 +14,7 @@ last finished epoch; ``Interrupted`` carries what had finished.
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import logging
 import multiprocessing
 import os
@@ -165,6 +166,50 @@ def _join_ray(ray, address: str, timeout: float = RAY_JOIN_TIMEOUT_S) -> None:
         raise ValueError(f"--address {address}: cannot join that Ray cluster ({type(error).__name__}: {first[:300]})")
 
 
+# Ray's switch for multi-node clusters, off by default on macOS and Windows: off, a
+# Ray started here takes 127.0.0.1 as this machine's address and binds every port there.
+RAY_CLUSTERS_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+@contextlib.contextmanager
+def _ray_on_loopback():
+    """While ``ray.init`` starts a private Ray, keep all of its ports on loopback.
+
+    On Linux Ray takes the machine's network address as the node's and binds its
+    ports (GCS, raylet, workers, agents) to every interface; ``ray.init`` turns a
+    ``_node_ip_address`` of 127.0.0.1 back into that address. With Ray's
+    multi-node switch off the node is 127.0.0.1 and each port binds to it. The
+    switch is an environment variable that Ray reads once, on import: the variable
+    reaches the processes Ray starts, and the constant it was read into is set too
+    for this process, which imported Ray already.
+    """
+    from ray._private import ray_constants
+
+    saved_env, saved_constant = os.environ.get(RAY_CLUSTERS_ENV), ray_constants.ENABLE_RAY_CLUSTER
+    os.environ[RAY_CLUSTERS_ENV] = "0"
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = saved_constant
+        if saved_env is None:
+            os.environ.pop(RAY_CLUSTERS_ENV, None)
+        else:
+            os.environ[RAY_CLUSTERS_ENV] = saved_env
+
+
+def _say_if_on_network(node_ip: str, ray_version: str) -> None:
+    """One line on stderr when a Ray ignored the loopback setting: its ports are then on the network."""
+    try:
+        loopback = ipaddress.ip_address(node_ip).is_loopback
+    except ValueError:
+        loopback = False
+    if not loopback:
+        print(f"warning: Ray {ray_version} put this machine's private Ray on {node_ip}, not on loopback: "
+              "its ports take connections from the network (see the README on --launcher ray)",
+              file=sys.stderr)
+
+
 def _ray(args, jobs, on_update, address) -> list[dict]:
     try:
         import ray
@@ -180,7 +225,9 @@ def _ray(args, jobs, on_update, address) -> list[dict]:
         if address:
             _join_ray(ray, address)
         else:
-            ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+            with _ray_on_loopback():
+                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+            _say_if_on_network(ray.util.get_node_ip_address(), ray.__version__)
     try:
         with stop_signals() as stop:
             remote = ray.remote(num_cpus=1)(run_one)
