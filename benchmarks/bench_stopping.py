@@ -1,6 +1,7 @@
 """How fast `dherbench run` stops: Ctrl-C / SIGTERM to exit, and SIGKILL of the owner to its workers' exit.
 
 Each trial starts a 6-run grid (Dy-Reaching, 2 workers) in a scratch folder,
+as a shell's foreground job whatever started the benchmark (``tests/processes.py``),
 waits for the first checkpoint, sends the signal and times until the owner
 has exited (and, for SIGKILL, until no process of its group is left).
 
@@ -18,44 +19,22 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-GRID = """tasks = ["dy-reaching"]
-methods = ["plain", "her", "dher"]
-velocities = [0.011]
-seeds = 2
-[schedule]
-epochs = 30
-episodes_per_epoch = 4
-test_episodes = 1
-"""
-
-
-def group(pgid: int) -> list[int]:
-    pids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            pids.append(int(stat.parent.name))
-    return pids
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # processes.py, shared with the tests
+from processes import SLOW_GRID, process_group, start_dherbench  # noqa: E402
 
 
 def trial(signum: int, to_group: bool) -> tuple[float, int]:
     with tempfile.TemporaryDirectory() as scratch:
         root = Path(scratch)
-        (root / "g.toml").write_text(GRID)
-        env = dict(os.environ, PYTHONPATH=str(REPO), MUJOCO_GL="egl")
-        proc = subprocess.Popen([sys.executable, "-m", "dherbench", "run", "g.toml", "--jobs", "2", "--results", "r"],
-                                cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True)
+        (root / "g.toml").write_text(SLOW_GRID)
+        proc = start_dherbench(root, "run", "g.toml", "--jobs", "2", "--results", "r", stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
         while not list((root / "r" / "runs").glob("*/checkpoint.pkl")):
             time.sleep(0.1)
         start = time.monotonic()
         (os.killpg if to_group else os.kill)(proc.pid, signum)
         proc.wait()
-        while group(proc.pid):
+        while process_group(proc.pid):
             time.sleep(0.05)
         return time.monotonic() - start, proc.returncode
 

@@ -1,59 +1,32 @@
 """Stopping work: Ctrl-C and SIGTERM end a grid within seconds, and no worker outlives its owner.
 
-Each test runs the real command line in its own process group, as a shell
-would, on a grid slow enough (6 runs x 30 epochs) that "it went on training"
-cannot pass for "it stopped".
+Each test runs the real command line in its own process group, with SIGINT
+and SIGTERM as a shell gives a foreground job whatever started the tests
+(``processes.start_dherbench``), on a grid slow enough (6 runs x 30 epochs)
+that "it went on training" cannot pass for "it stopped".
 """
 
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+from processes import SLOW_GRID, process_group, start_dherbench, start_foreground
 
 from dherbench.experiment import store
 
-REPO = Path(__file__).resolve().parents[1]
-GRID = """tasks = ["dy-reaching"]
-methods = ["plain", "her", "dher"]
-velocities = [0.011]
-seeds = 2
-[schedule]
-epochs = 30
-episodes_per_epoch = 4
-test_episodes = 1
-"""
 EXIT_WITHIN_S = 15.0
 
 
-def _env():
-    return dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""), MUJOCO_GL="egl")
-
-
 def _start(tmp_path, *args):
-    return subprocess.Popen([sys.executable, "-m", "dherbench", *args], cwd=tmp_path, env=_env(), text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    return start_dherbench(tmp_path, *args, text=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
 
 def _start_grid(tmp_path):
-    (tmp_path / "slow.toml").write_text(GRID)
+    (tmp_path / "slow.toml").write_text(SLOW_GRID)
     return _start(tmp_path, "run", "slow.toml", "--jobs", "2", "--results", "r")
-
-
-def _group(pgid: int) -> list[int]:
-    """Live processes of a process group (zombies excluded), from /proc."""
-    pids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            pids.append(int(stat.parent.name))
-    return pids
 
 
 def _wait_for(predicate, timeout: float, what: str):
@@ -70,9 +43,34 @@ def _first_checkpoint(root: Path) -> bool:
     return any((root / "r" / "runs").glob(f"*/{store.METRICS}"))
 
 
+def _signal_mask(pid: int, field: str) -> int:
+    """A signal bit mask of /proc/PID/status (SigIgn: ignored, SigBlk: blocked); bit n-1 is signal n."""
+    line = next(line for line in Path(f"/proc/{pid}/status").read_text().splitlines() if line.startswith(field + ":"))
+    return int(line.split()[1], 16)
+
+
+def test_a_signalled_child_can_be_interrupted_even_when_the_tests_were_started_with_sigint_ignored():
+    """As under `nohup`, a CI runner or a batch job: the child must not inherit the ignored SIGINT."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+    try:
+        child = start_foreground(["sleep", "30"])
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+        signal.signal(signal.SIGINT, previous)
+    try:
+        bits = 1 << (signal.SIGINT - 1) | 1 << (signal.SIGTERM - 1)
+        assert _signal_mask(child.pid, "SigIgn") & bits == 0 and _signal_mask(child.pid, "SigBlk") & bits == 0
+        os.killpg(child.pid, signal.SIGINT)
+        assert child.wait(10) == -signal.SIGINT
+    finally:
+        child.kill()
+        child.wait()
+
+
 def _stop_group(proc):
     """Clean up whatever a failing test left behind (only this test's own process group)."""
-    for pid in _group(proc.pid):
+    for pid in process_group(proc.pid):
         try:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
@@ -104,7 +102,7 @@ def test_ctrl_c_or_sigterm_stops_a_grid_within_seconds_and_says_what_resumes(tmp
     assert proc.returncode == code, out
     assert f"stopped by {signal.Signals(signum).name}" in out and "resumable from their last finished epoch" in out
     assert "Traceback" not in out, out
-    _wait_for(lambda: not _group(proc.pid), 5, "the workers to exit")
+    _wait_for(lambda: not process_group(proc.pid), 5, "the workers to exit")
     runs = tmp_path / "r" / "runs"
     assert len(list(runs.glob("*/metrics.parquet"))) < 6  # the queued runs were not trained
     assert not list(runs.glob("*/.*.tmp"))  # nothing half-written left behind
@@ -112,11 +110,11 @@ def test_ctrl_c_or_sigterm_stops_a_grid_within_seconds_and_says_what_resumes(tmp
 
 def test_workers_die_with_a_killed_owner(tmp_path, grid_process):
     proc = grid_process
-    workers = [pid for pid in _group(proc.pid) if pid != proc.pid]
+    workers = [pid for pid in process_group(proc.pid) if pid != proc.pid]
     assert workers
     proc.kill()  # SIGKILL, as the OOM killer would
     proc.wait(10)
-    _wait_for(lambda: not _group(proc.pid), 10, f"orphaned workers {workers} to exit")
+    _wait_for(lambda: not process_group(proc.pid), 10, f"orphaned workers {workers} to exit")
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
@@ -149,10 +147,10 @@ def test_ctrl_c_or_sigterm_during_train_says_it_resumes_and_the_rerun_says_from_
 
 def test_a_worker_killed_under_a_run_stops_the_grid_in_one_line(tmp_path, grid_process):
     proc = grid_process
-    worker = next(pid for pid in _group(proc.pid) if pid != proc.pid and "spawn_main" in
+    worker = next(pid for pid in process_group(proc.pid) if pid != proc.pid and "spawn_main" in
                   Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace"))
     os.kill(worker, signal.SIGKILL)  # as the OOM killer would
     out, _ = proc.communicate(timeout=EXIT_WITHIN_S + 30)
     assert proc.returncode == 1, out
     assert "a worker process died" in out and "the same command resumes" in out and "Traceback" not in out, out
-    _wait_for(lambda: not _group(proc.pid), 10, "the other workers to exit")
+    _wait_for(lambda: not process_group(proc.pid), 10, "the other workers to exit")
