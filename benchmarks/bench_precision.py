@@ -1,7 +1,7 @@
 """What the inexact speed/memory options do to learning: each against the default, same seeds.
 
 An optimisation that changes floating-point results is an option, off by
-default; this measures its effect on success (issue 6). Every variant trains
+default; this measures its effect on success. Every variant trains
 the same configs (task, method, velocity, seeds, schedule) and differs only in
 the option; the table gives each variant's success with 95% bootstrap
 intervals over seeds and its difference from the default (speed is measured

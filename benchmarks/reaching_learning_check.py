@@ -1,12 +1,13 @@
-"""Issue 13's first learning check: Dy-Reaching at 0.011 m/step, 2 seeds x 5 epochs, 7 configurations.
+"""The first learning check under the companion's settings: Dy-Reaching at 0.011 m/step, 2 seeds x 5 epochs,
+7 configurations (the defaults, each against the initial-goal view or our goal start).
 
 Each run is what ``dherbench train --task dy-reaching --velocity 0.011 --epochs 5 --seed S --method M
-[--hp ...] [--env ...] --out benchmarks/results/issue13-learning-check`` trains (same RunConfig, same id);
+[--hp ...] [--env ...] --results benchmarks/results/reaching-learning-check`` trains (same RunConfig, same id);
 called through ``experiment.train`` here so that several run side by side. Run folders:
-benchmarks/results/issue13-learning-check/runs/<run_id>/ (config.json + metrics.parquet committed).
+benchmarks/results/reaching-learning-check/runs/<run_id>/ (config.json + metrics.parquet committed).
 
-    python benchmarks/issue13_learning_check.py [--jobs 2]     # train every missing run
-    python benchmarks/issue13_learning_check.py --table        # the per-epoch table (benchmarks/README.md)
+    python benchmarks/reaching_learning_check.py [--jobs 2]     # train every missing run
+    python benchmarks/reaching_learning_check.py --table        # the per-epoch table (benchmarks/README.md)
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-OUT = Path(__file__).parent / "results" / "issue13-learning-check"
+OUT = Path(__file__).parent / "results" / "reaching-learning-check"
 CONFIGS = {  # name: (method, hyperparameters, env_kwargs)
     "DDPG": ("plain", {}, {}),
     "DDPG+HER": ("her", {}, {}),

@@ -3,7 +3,7 @@
     python benchmarks/snake_full_budget.py SEED METHOD[:ASSEMBLY] ...   # runs them in order, into results/
 
 Each run is what ``dherbench train --task dy-snake --method METHOD --seed SEED
-[--hp replay.assembly=ASSEMBLY] --out results`` makes; a separate process per
+[--hp replay.assembly=ASSEMBLY] --results results`` makes; a separate process per
 run so that each imports the code as it stands when it starts.
 """
 

@@ -1,4 +1,4 @@
-"""Issue 13's settings: the companion code's task and learner semantics, and ours one switch away.
+"""The companion code's task and learner semantics as settings (0.2.0), and ours one switch away.
 
 Task settings (all three Fetch tasks): ``goal_start`` (companion / ours) and
 ``freeze`` (recheck / permanent / off). Learner settings: ``goal_view`` (live /
@@ -64,7 +64,7 @@ def test_reaching_our_start_is_fitted_inside_the_reach_region():
     goals, laws, env = _starts("dy-reaching", velocity=0.011, goal_start="ours")
     grip = env.initial_gripper_xpos
     _assert_uniform(goals[:, 0] - grip[0], -0.1, 0.1)  # x keeps its window (the motion is along y)
-    # y: the window slid back until the 0.55 m path fits below y = 1.25 (the issue's 0.649..0.70)
+    # y: the window slid back until the 0.55 m path fits below y = 1.25 (0.649..0.70 at 0.011)
     _assert_uniform(goals[:, 1], grip[1] - 0.1, REACH_REGION[1][1] - 0.55)
     np.testing.assert_allclose(goals[:, 2], grip[2])
     assert all(law.direction == (0.0, 1.0, 0.0) for law in laws)

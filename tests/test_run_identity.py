@@ -102,7 +102,7 @@ def test_config_json_holds_the_effective_configuration_and_provenance(tmp_path):
     saved = store.read_json(store.run_dir(tmp_path, config.run_id) / store.CONFIG)
     assert config_hash(saved["effective"]) == saved["run_id"] == config.run_id
     assert saved["effective"] == canonical(config.resolved().effective())
-    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0  # DQN on Dy-Snake: Baselines deepq's gamma (issue 14)
+    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0  # DQN on Dy-Snake: Baselines deepq's gamma (0.2.0)
     provenance = saved["provenance"]
     import dherbench
 
@@ -307,7 +307,7 @@ def test_only_the_store_spells_the_run_folder_layout():
 
 @pytest.mark.parametrize("task, method", [("dy-reaching", "dher"), ("dy-circling", "her"), ("dy-snake", "plain")])
 def test_a_configuration_stored_before_settings_were_added_translates_to_todays(task, method, tmp_path):
-    """Issues 13 and 14 added settings; a run stored before them is re-keyed at their earlier values."""
+    """0.2.0 added settings; a run stored before them is re-keyed at their earlier values."""
     from dherbench.experiment.migrate import migrate_folder, translate
 
     earlier = {"dy-snake": dict(env_kwargs=(("step_order", "food_first"),), hyperparameters=(("double_q", False),))

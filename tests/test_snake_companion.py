@@ -1,4 +1,4 @@
-"""Issue 14: Dy-Snake as the companion code runs it, and relabelling that keeps observations consistent.
+"""Dy-Snake as the companion code runs it (0.2.0), and relabelling that keeps observations consistent.
 
 Step order; the task hook ``observation_for_goal`` on every relabelling path;
 one done rule for relabelled successes; DQN's gamma and double Q-learning; the

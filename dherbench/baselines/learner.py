@@ -14,7 +14,7 @@ left as they were).
   measured against the real moving goal.
 - ``normalizer``: ``"baselines"`` (default; Baselines HER's, which the
   companion code keeps: ``normalizer.BaselinesNormalize``) or
-  ``"vecnormalize"`` (this suite before issue 13: SB3's VecNormalize over raw steps).
+  ``"vecnormalize"`` (the default in 0.1.0: SB3's VecNormalize over raw steps).
 
 The goal the critic's target gives the next state is an argument of the
 algorithm class itself (``CompanionDDPG(next_goal=...)``).

@@ -25,7 +25,7 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
     ``speed_unit="angle"`` (companion code, default; the paper gives only
     v = 0.011): the angle advances by ``velocity`` radians per step, which at
     0.011 is 1.1 mm of arc per step, ten times slower than Dy-Reaching.
-    ``speed_unit="arc"`` (this suite before issue 13): metres of arc per step.
+    ``speed_unit="arc"`` (the default in 0.1.0): metres of arc per step.
 
     ``goal_start="companion"`` (default): the goal at z = 0.5 (3.5 cm below the
     gripper), turning clockwise seen from above (the companion's

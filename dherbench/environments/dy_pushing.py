@@ -21,7 +21,7 @@ class DyPushingEnv(LineGoalMixin, MujocoFetchPushEnv):
     ``goal_start="companion"`` (default): the goal starts at the initial gripper
     position + U(-0.15, 0.15) in x and y, on the table surface, moving along +y;
     its path may run off the table (0.55 m at 0.011), after which no push can
-    reach it. ``goal_start="ours"`` (this suite before issue 13): the same window
+    reach it. ``goal_start="ours"`` (the default in 0.1.0): the same window
     slid back along +y until the whole path stays on the table (TABLE_REGION):
     at 0.011 the goal then starts 0.22-0.32 m behind the gripper and sweeps
     across the object's resting place. The table is 0.70 m deep in y, so that

@@ -18,7 +18,7 @@ class DyReachingEnv(LineGoalMixin, MujocoFetchReachEnv):
     y, at z = 0.5 (3.5 cm below the gripper), moving along +x, away from the
     gripper and, within 5 to 25 steps at 0.011, out of the arm's reach (x above
     about 1.5 m): such a goal can no longer be caught, as in the companion task.
-    ``goal_start="ours"`` (this suite before issue 13): along +y, at the
+    ``goal_start="ours"`` (the default in 0.1.0): along +y, at the
     gripper's height, the jitter window slid back along the motion until the
     whole path fits REACH_REGION, so at 0.011 and up the goal starts behind the
     gripper and runs through its start (a much easier task). ``direction=None``

@@ -38,8 +38,8 @@ _MOVES_4 = ((0, -1), (0, 1), (-1, 0), (1, 0))  # up, down, left, right
 _MOVES_5 = ((0, 0),) + _MOVES_4  # the companion code puts a no-op first
 
 # Within one step: "snake_first" (companion code, dygym/envs/snake/snake.py): the snake moves, a catch is
-# checked, and only if there is none the food moves and the catch is checked again. "food_first" (this
-# project before issue 14, which called it the companion's order by mistake): the food moves, then the
+# checked, and only if there is none the food moves and the catch is checked again. "food_first" (the
+# default in 0.1.0, which called it the companion's order by mistake): the food moves, then the
 # snake. With 4 actions, food_first keeps the parity of the snake-food L1 distance on every step away
 # from a wall, so about half the starts can only be caught by bumping into a wall (benchmarks/README.md).
 STEP_ORDERS = ("snake_first", "food_first")

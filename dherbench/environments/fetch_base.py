@@ -13,7 +13,7 @@ r(s_t, a_t, g_{t+1})). The freeze (``freeze``; the paper does not mention one):
 - ``"recheck"`` (companion code, default): at the start of every step, the goal
   stays put if the achieved goal is within eps of it, and moves on again once
   the gripper (or object) has left;
-- ``"permanent"`` (this suite before issue 13): a caught goal stays where it
+- ``"permanent"`` (the default in 0.1.0): a caught goal stays where it
   was caught for the rest of the episode;
 - ``"off"``: the goal always moves.
 

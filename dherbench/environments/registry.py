@@ -70,7 +70,7 @@ _FETCH_RENDER = {"width": "{size}", "height": "{size}", "default_camera_config":
 
 # Dy-Snake is trained with the companion's DQN (OpenAI Baselines deepq, dher_deepq.py), which stores
 # gym's time-limit done as terminal (SB3 bootstraps past it); its DHER assembles experience as the
-# companion's DQN version does (dqn_dher/dher_sample.py). Measured with gamma = 1.0 (issue 14):
+# companion's DQN version does (dqn_dher/dher_sample.py). Measured with gamma = 1.0:
 # plain DQN's mean max-Q falls about 1 per target update either way (-140 after 75 epochs
 # bootstrapping past the limit; -225 after 123 epochs with it terminal).
 _DEEPQ_TIMEOUTS = {"handle_timeout_termination": False}

@@ -18,7 +18,7 @@ where it came from) are rewritten in place, atomically each, then the folder
 is renamed. A run killed half-way is completed by the next migration.
 
 A run already keyed by the current rule whose configuration predates a setting
-added since (``ADDED_SETTINGS``: e.g. issue 13's ``goal_start``) is translated:
+added since (``ADDED_SETTINGS``: e.g. 0.2.0's ``goal_start``) is translated:
 the setting is added at the value that computes what the code computed before
 it existed, and the run is re-keyed if today's code reproduces the result
 exactly; otherwise it is left as it is and named (its own config still says what
@@ -154,23 +154,23 @@ def _rekey_checkpoint(path: Path, run_id: str) -> None:
 FETCH = ("dy-reaching", "dy-circling", "dy-pushing")
 ADDED_SETTINGS = (
     # (tasks, replay names or None for any, section, key, the value that gives the earlier computation)
-    (FETCH, None, ("algorithm", "arguments"), "next_goal", "next"),  # the stored g_{t+1}, as before issue 13
-    (FETCH, None, ("task", "parameters"), "goal_start", "ours"),  # the fitted paths, before issue 13
-    (FETCH, ("dher",), ("replay", "options"), "assembly", "algorithm1"),  # before issue 14
+    (FETCH, None, ("algorithm", "arguments"), "next_goal", "next"),  # the stored g_{t+1}, as in 0.1.0
+    (FETCH, None, ("task", "parameters"), "goal_start", "ours"),  # the fitted paths of 0.1.0
+    (FETCH, ("dher",), ("replay", "options"), "assembly", "algorithm1"),  # the only assembly in 0.1.0
     (FETCH, ("dher",), ("replay", "options"), "segment_length", 8),  # unused by algorithm1
     (FETCH, ("dher",), ("replay", "options"), "segments_per_batch", None),  # unused by algorithm1
-    (("dy-snake",), ("plain",), ("task", "parameters"), "step_order", "food_first"),  # before issue 14
+    (("dy-snake",), ("plain",), ("task", "parameters"), "step_order", "food_first"),  # 0.1.0's order
     (("dy-snake",), ("plain",), ("algorithm", "arguments"), "double_q", False),  # SB3's own target
 )
 # A setting that replaced another: the old key's value -> the new key's value.
 RENAMED_SETTINGS = (
     (FETCH, ("task", "parameters"), "freeze_on_success", "freeze", {True: "permanent", False: "off"}),
 )
-# The learner section (issue 13) did not exist: the runs before it saw the live goal through VecNormalize.
+# The learner section (0.2.0) did not exist: runs made before it saw the live goal through VecNormalize.
 EARLIER_LEARNER = {"goal_view": "live", "normalizer": "vecnormalize"}
 # Changes made without a setting that restores the earlier computation: such runs cannot be re-keyed.
 CHANGED_WITHOUT_A_SETTING = (
-    (("dy-snake",), ("her", "herplus", "dher"), "issue 14 changed Dy-Snake's relabelling (observation_for_goal, "
+    (("dy-snake",), ("her", "herplus", "dher"), "0.2.0 changed Dy-Snake's relabelling (observation_for_goal, "
      "the done rule) with no setting that restores it"),
 )
 
