@@ -123,10 +123,12 @@ def train(
         _fail(str(error))
     console.print(f"run {config.run_id}: {config.task} / {config.method} ({config.algo}), velocity "
                   f"{config.velocity}, seed {config.seed}, {config.epochs} epochs -> {out}/runs/{config.run_id}")
-    before = safe_state(config, out)
-    if before.state == "partial" and not force:
-        console.print(f"resuming from epoch {before.epochs_done} ({before.epochs_done} of {config.epochs} epochs "
-                      "already done)")
+    if safe_state(config, out).state == "partial" and not force:
+        try:
+            first = _resume_epoch(config, out)
+            console.print(f"resuming from epoch {first} ({first} of {config.epochs} epochs already done)")
+        except Exception:  # an unreadable checkpoint: the run fails below, recording why
+            pass
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
@@ -134,12 +136,7 @@ def train(
         job = bar.add_task("training", total=config.epochs)
 
         def report(row: dict) -> None:
-            rate = row["epoch_env_steps"] / row["wall_s"]
-            bar.console.print(
-                f"epoch {row['epoch']:3d}  test success {row['test_success_rate']:.3f}  "
-                f"train success {row['train_success_rate']:.3f}  final dist {row['test_final_distance']:.3f}  "
-                f"dher matches {row['dher_matches']}  assembled {row['dher_assembled_fraction']:.2f}  "
-                f"{rate:.0f} steps/s")
+            bar.console.print(_epoch_line(row, config.method), markup=False, highlight=False)
             bar.advance(job)
 
         try:
@@ -156,14 +153,33 @@ def train(
         raise typer.Exit(1)
 
 
+def _epoch_line(row: dict, method: str) -> str:
+    """An epoch's metrics row in one line: what every method has, plus DHER's own columns for DHER."""
+    line = (f"epoch {row['epoch']:3d}  test success {row['test_success_rate']:.3f}  "
+            f"train success {row['train_success_rate']:.3f}  final dist {row['test_final_distance']:.3f}  ")
+    if METHODS[method].replay == "dher":  # the other buffers report no matches: their columns hold zeros
+        line += f"dher matches {row['dher_matches']}  assembled {row['dher_assembled_fraction']:.2f}  "
+    return line + f"{row['epoch_env_steps'] / row['wall_s']:.0f} steps/s"
+
+
+def _resume_epoch(config, out: Path) -> int:
+    """The epoch the same command resumes from: what resume itself reads (the checkpoint, not the metrics)."""
+    from .experiment.checkpoint import resume_epoch
+
+    return resume_epoch(store.run_dir(out, config.run_id))
+
+
 def _say_train_interrupted(config, out: Path, code: int) -> None:
     """One line on what the interruption left, then exit 130 (Ctrl-C) or 143 (SIGTERM), as a shell would."""
     from .experiment.inventory import safe_state
 
-    state = safe_state(config, out)
-    if state.epochs_done:
-        typer.echo(f"interrupted: run {config.run_id} is resumable, {state.epochs_done} of {state.epochs} epochs "
-                   f"stored; the same command resumes it from epoch {state.epochs_done}", err=True)
+    first = _resume_epoch(config, out)
+    if first:
+        typer.echo(f"interrupted: run {config.run_id} is resumable, {first} of {config.epochs} epochs "
+                   f"stored; the same command resumes it from epoch {first}", err=True)
+    elif safe_state(config, out).state == "done":  # stopped while the finished run dropped its checkpoint
+        typer.echo(f"interrupted: run {config.run_id} had finished; the same command has nothing left to do",
+                   err=True)
     else:
         typer.echo(f"interrupted: run {config.run_id} finished no epoch yet; the same command starts it again",
                    err=True)

@@ -62,6 +62,16 @@ def test_status_in_a_pipe_shows_whole_run_ids_and_task_names_within_80_columns(r
         assert any(folder.name in line and f" {config['task']} " in line and " done " in line for line in lines)
 
 
+@pytest.mark.parametrize("method, dher_columns", [("plain", False), ("her", False), ("dher", True)])
+def test_the_epoch_line_shows_what_the_method_has(tmp_path, method, dher_columns):
+    result = _invoke("train", "--task", "dy-snake", "--method", method, "--epochs", "1", "--episodes-per-epoch", "2",
+                     "--test-episodes", "1", "--results", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    [line] = [line for line in result.output.splitlines() if line.startswith("epoch ")]
+    assert "test success" in line and "train success" in line and "steps/s" in line
+    assert ("dher matches" in line) == dher_columns and ("assembled" in line) == dher_columns, line
+
+
 @pytest.mark.parametrize("command", COMMANDS)
 def test_help_at_80_columns_shows_every_option_name_whole(command):
     result = _invoke(command, "--help")

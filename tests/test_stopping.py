@@ -145,6 +145,33 @@ def test_ctrl_c_or_sigterm_during_train_says_it_resumes_and_the_rerun_says_from_
     assert any(line.startswith("resuming from epoch ") and "already done" in line for line in lines), lines
 
 
+def test_a_signal_just_after_an_epochs_checkpoint_says_the_epoch_that_resume_starts_from(tmp_path, monkeypatch):
+    """train stores an epoch's checkpoint, then its metrics: a signal between the two leaves the checkpoint ahead,
+    and resume reads the checkpoint."""
+    from typer.testing import CliRunner
+
+    from dherbench.cli import app
+    from dherbench.experiment import checkpoint
+
+    save = checkpoint.save
+
+    def save_then_interrupt(*args, **kwargs):
+        save(*args, **kwargs)
+        raise KeyboardInterrupt  # Ctrl-C, just after the checkpoint of epoch 0 is written
+
+    args = ["train", "--task", "dy-snake", "--method", "plain", "--epochs", "2", "--episodes-per-epoch", "2",
+            "--test-episodes", "1", "--results", str(tmp_path)]
+    monkeypatch.setattr(checkpoint, "save", save_then_interrupt)
+    interrupted = CliRunner().invoke(app, args)
+    assert interrupted.exit_code == 130, interrupted.output
+    assert "is resumable, 1 of 2 epochs stored; the same command resumes it from epoch 1" in interrupted.output
+    monkeypatch.undo()
+    again = CliRunner().invoke(app, args)
+    assert again.exit_code == 0, again.output
+    assert "resuming from epoch 1 (1 of 2 epochs already done)" in again.output
+    assert [line.split()[1] for line in again.output.splitlines() if line.startswith("epoch ")] == ["1"]
+
+
 def test_a_worker_killed_under_a_run_stops_the_grid_in_one_line(tmp_path, grid_process):
     proc = grid_process
     worker = next(pid for pid in process_group(proc.pid) if pid != proc.pid and "spawn_main" in

@@ -95,6 +95,16 @@ def load(folder: Path) -> dict | None:
     return pickle.loads(path.read_bytes())
 
 
+def resume_epoch(folder: Path) -> int:
+    """The epoch ``train`` resumes this run from, read as it reads it: the one after the checkpoint's, 0 without one.
+
+    The checkpoint is written before the epoch's metrics, so after a signal between the two it is
+    one epoch ahead of metrics.parquet; what resumes is what it holds.
+    """
+    state = load(folder)
+    return 0 if state is None else state["epoch"] + 1
+
+
 def restore(run, state: dict) -> None:
     """Put a built run (same config) back into the checkpointed state."""
     model = run.model
