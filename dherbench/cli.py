@@ -186,12 +186,14 @@ def _say_train_interrupted(config, out: Path, code: int) -> None:
     raise typer.Exit(code)
 
 
-def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool, recorded: bool = False):
+    """The grid and its runs; ``recorded``: their ids from an earlier resolution where one is recorded (no torch)."""
     from .experiment.grid import expand, load_grid
+    from .experiment.run_ids import expand_recorded
 
     try:
         grid = load_grid(grid_name)
-        runs, skipped = expand(grid, seeds=seeds, epochs=epochs, smoke=smoke)
+        runs, skipped = (expand_recorded if recorded else expand)(grid, seeds=seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
     return grid, runs, skipped
@@ -423,7 +425,7 @@ def status(
         runs, problems = stored_runs(out)
         name = str(out)
     else:
-        spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke)
+        spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke, recorded=True)
         name = spec.name + (" (smoke)" if smoke else "")
     states, counts, left = plan(runs, out)
     spent = sum(s.cpu_s for s in states)

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import os
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ from dherbench.cli import app
 from dherbench.environments import TASKS, make_env
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig, canonical, config_hash
+from dherbench.experiment.grid import expand, load_grid
 from dherbench.experiment.migrate import legacy_run_id, migrate_folder
 from dherbench.experiment.train import build_run, train
 
@@ -246,6 +248,47 @@ def test_analysis_commands_do_not_import_torch_or_sb3(command, tmp_path):
             "print('LOADED', 'torch' in sys.modules, 'stable_baselines3' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
     assert "LOADED False False" in out, out
+
+
+def test_status_of_a_grid_loads_no_torch_once_its_run_ids_are_recorded_and_they_are_the_resolved_ones(tmp_path):
+    grid, options = "velocity", {"seeds": 2, "epochs": 3, "smoke": True}
+    flags = [f"--{k}" if v is True else f"--{k}={v}" for k, v in options.items()]
+    code = ("import sys\nfrom dherbench.cli import app\n"
+            "try:\n    app(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+            "print('LOADED', 'torch' in sys.modules, 'stable_baselines3' in sys.modules, file=sys.stderr)")
+
+    def status():
+        return subprocess.run([sys.executable, "-c", code, "status", grid, *flags, "--results", str(tmp_path / "r"),
+                               "--json"], env={**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")},
+                              capture_output=True, text=True)
+
+    first, again = status(), status()  # the first resolves the ids (and records them), the second reads them
+    assert "LOADED False False" in again.stderr, again.stderr
+    resolved = [c.run_id for c in expand(load_grid(grid), **options)[0]]  # with the training stack
+    assert [r["run_id"] for r in json.loads(again.stdout)["runs"]] == resolved
+    assert [r["run_id"] for r in json.loads(first.stdout)["runs"]] == resolved
+
+
+def test_a_run_id_record_is_another_for_another_library_version_and_an_unreadable_one_is_resolved_again(
+        tmp_path, monkeypatch):
+    from dherbench.experiment import run_ids
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    key = run_ids.resolver()["key"]
+    with monkeypatch.context() as patched:
+        patched.setattr(run_ids, "_version", lambda name: "9.9.9" if name == "stable-baselines3" else "1.0")
+        run_ids.resolver.cache_clear()
+        assert run_ids.resolver()["key"] != key
+    run_ids.resolver.cache_clear()
+    assert run_ids.resolver()["key"] == key
+    grid = load_grid("herplus")
+    runs, _ = run_ids.expand_recorded(grid, smoke=True)
+    record = run_ids.records_folder() / f"{key}.json"
+    assert record.exists()
+    record.write_text("{not json")
+    again, _ = run_ids.expand_recorded(grid, smoke=True)
+    assert [r.run_id for r in again] == [r.run_id for r in runs] == [c.run_id for c in expand(grid, smoke=True)[0]]
+    assert json.loads(record.read_text())["runs"]
 
 
 def test_observation_arrays_are_not_shared_between_effective_configs():
