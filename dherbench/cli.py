@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -203,14 +204,15 @@ def _hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
 
 
-def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: str, dry_run: bool, force: bool,
-             address: str | None) -> None:
+def _execute(grid_name: str, smoke: bool, runs, skipped, results: Path | None, jobs: int | None, launcher: str,
+             dry_run: bool, force: bool, address: str | None) -> None:
     """The body shared by `run` and `sweep`: plan, then launch what is missing."""
     from .experiment.interrupt import Interrupted, WorkerLost
     from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
     from .experiment.plan import check_writable, plan
     from .experiment.preflight import check_buildable
 
+    name, out = grid_name + (" (smoke)" if smoke else ""), _results(results, smoke)
     try:
         if launcher not in LAUNCHERS:
             raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
@@ -356,23 +358,31 @@ class _Progress:
                           markup=False, highlight=False)
 
 
+# The options `run` and `sweep` share, defined once.
+Jobs = Annotated[int | None, typer.Option(help="parallel runs (default: the number of cores)")]
+Launcher = Annotated[str, typer.Option(help="local, ray or slurm")]
+Address = Annotated[str | None, typer.Option(help="Ray cluster address to join (ray launcher)")]
+Results = Annotated[Path | None, typer.Option("--results", help=RESULTS_HELP, show_default=False)]
+DryRun = Annotated[bool, typer.Option(help="print the plan only")]
+Force = Annotated[bool, typer.Option(help="retrain finished runs too")]
+
+
 @app.command(short_help="every missing or unfinished run of a grid")
 def run(
     grid: str = typer.Argument(..., help="a shipped grid (fig3, velocity, snake, herplus, full) or a .toml path"),
     seeds: int = typer.Option(None, help="seeds per cell (default: the grid's; 1 with --smoke)"),
     epochs: int = typer.Option(None, help="epochs per run (default: the grid's schedule)"),
-    jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
-    launcher: str = typer.Option("local", help="local, ray or slurm"),
-    address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
-    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
+    jobs: Jobs = None,
+    launcher: Launcher = "local",
+    address: Address = None,
+    results: Results = None,
     smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs: every method and task in minutes"),
-    dry_run: bool = typer.Option(False, help="print the plan only"),
-    force: bool = typer.Option(False, help="retrain finished runs too"),
+    dry_run: DryRun = False,
+    force: Force = False,
 ) -> None:
     """Run every missing or incomplete run of a grid; finished runs are skipped."""
     spec, runs, skipped = _grid_runs(grid, seeds, epochs, smoke)
-    _execute(spec.name + (" (smoke)" if smoke else ""), runs, skipped, _results(results, smoke), jobs, launcher,
-             dry_run, force, address)
+    _execute(spec.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
 
 
 @app.command(short_help="a one-factor sweep built on the fly")
@@ -383,13 +393,13 @@ def sweep(
     methods: str = typer.Option(None, help="comma-separated methods (default: plain,her,herplus,dher)"),
     seeds: int = typer.Option(5, help="seeds per cell"),
     epochs: int = typer.Option(None, help="epochs per run (default: the algorithm's)"),
-    jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
-    launcher: str = typer.Option("local", help="local, ray or slurm"),
-    address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
-    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
+    jobs: Jobs = None,
+    launcher: Launcher = "local",
+    address: Address = None,
+    results: Results = None,
     smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs"),
-    dry_run: bool = typer.Option(False, help="print the plan only"),
-    force: bool = typer.Option(False, help="retrain finished runs too"),
+    dry_run: DryRun = False,
+    force: Force = False,
 ) -> None:
     """A one-factor sweep built on the fly; the same path as `run`."""
     from .experiment.grid import expand, sweep_grid
@@ -399,8 +409,7 @@ def sweep(
         runs, skipped = expand(grid, seeds=1 if smoke else seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    _execute(grid.name + (" (smoke)" if smoke else ""), runs, skipped, _results(results, smoke), jobs, launcher,
-             dry_run, force, address)
+    _execute(grid.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
 
 
 @app.command(short_help="where each stored or planned run stands")

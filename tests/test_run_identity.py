@@ -276,7 +276,7 @@ def test_a_run_id_record_is_another_for_another_library_version_and_an_unreadabl
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     key = run_ids.resolver()["key"]
     with monkeypatch.context() as patched:
-        patched.setattr(run_ids, "_version", lambda name: "9.9.9" if name == "stable-baselines3" else "1.0")
+        patched.setattr(run_ids.provenance, "installed_version", lambda name: "9.9" if name == "stable-baselines3" else "1")
         run_ids.resolver.cache_clear()
         assert run_ids.resolver()["key"] != key
     run_ids.resolver.cache_clear()

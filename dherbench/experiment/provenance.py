@@ -19,7 +19,8 @@ PACKAGES = ("dherbench", "stable-baselines3", "torch", "gymnasium", "gymnasium-r
             "scipy")
 
 
-def _version(package: str) -> str | None:
+def installed_version(package: str) -> str | None:
+    """The installed version of a distribution, None where it is not installed."""
     try:
         return metadata.version(package)
     except metadata.PackageNotFoundError:
@@ -45,7 +46,7 @@ def provenance() -> dict:
 
     return {
         "dherbench_version": __version__,
-        "packages": {p: _version(p) for p in PACKAGES},
+        "packages": {p: installed_version(p) for p in PACKAGES},
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),

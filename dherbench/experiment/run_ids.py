@@ -19,23 +19,15 @@ import json
 import platform
 from dataclasses import asdict
 from functools import lru_cache
-from importlib import metadata
 from pathlib import Path
 
-from . import store
+from . import provenance, store
 from .config import RunConfig, StoredRun, canonical
 from .grid import Grid, expand
 
 # the distributions whose classes or defaults a resolved configuration reads
 LIBRARIES = ("stable-baselines3", "torch", "gymnasium", "gymnasium-robotics", "mujoco", "numpy")
 KEEP_RECORDS = 20  # the most recent records kept (one per code and library version resolved with)
-
-
-def _version(distribution: str) -> str | None:
-    try:
-        return metadata.version(distribution)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 @lru_cache(maxsize=1)
@@ -45,7 +37,7 @@ def resolver() -> dict:
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-    how = {"python": platform.python_version(), "libraries": {name: _version(name) for name in LIBRARIES}}
+    how = {"python": platform.python_version(), "libraries": {name: provenance.installed_version(name) for name in LIBRARIES}}
     digest.update(json.dumps(how, sort_keys=True).encode())
     return {"key": digest.hexdigest()[:16], **how}
 
