@@ -55,7 +55,8 @@ def test_envs_json_is_machine_readable():
 def test_status_in_a_pipe_shows_whole_run_ids_and_task_names_within_80_columns(results):
     result = _invoke("status", "--results", str(results))
     assert result.exit_code == 0, result.output
-    lines = result.output.splitlines()
+    head, *lines = result.output.splitlines()
+    assert head == f"{results}: 2 runs"  # the folder whole, however long the temporary folder's path is
     assert max(len(line) for line in lines) <= 80, result.output
     for folder in (results / "runs").iterdir():
         config = json.loads((folder / store.CONFIG).read_text())
