@@ -127,9 +127,10 @@ def train(
     if safe_state(config, out).state == "partial" and not force:
         try:
             first = _resume_epoch(config, out)
+        except Exception:  # an unreadable checkpoint: the run fails below and records why
+            first = None
+        if first is not None:
             console.print(f"resuming from epoch {first} ({first} of {config.epochs} epochs already done)")
-        except Exception:  # an unreadable checkpoint: the run fails below, recording why
-            pass
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
@@ -423,7 +424,8 @@ def status(
 ) -> None:
     """Per run: done / running / partial / failed / missing / corrupt, epochs and CPU time.
 
-    Reads only: works on read-only storage; an unreadable run folder is named and skipped.
+    Reads only: works on read-only storage; an unreadable run folder is named and skipped. A grid's run ids
+    are resolved once (which loads torch) and then read from a record in the user's cache folder.
     """
     from .experiment.inventory import stored_runs
     from .experiment.plan import plan

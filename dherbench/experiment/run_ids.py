@@ -37,7 +37,8 @@ def resolver() -> dict:
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-    how = {"python": platform.python_version(), "libraries": {name: provenance.installed_version(name) for name in LIBRARIES}}
+    libraries = {name: provenance.installed_version(name) for name in LIBRARIES}
+    how = {"python": platform.python_version(), "libraries": libraries}
     digest.update(json.dumps(how, sort_keys=True).encode())
     return {"key": digest.hexdigest()[:16], **how}
 
