@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -123,10 +124,13 @@ def train(
         _fail(str(error))
     console.print(f"run {config.run_id}: {config.task} / {config.method} ({config.algo}), velocity "
                   f"{config.velocity}, seed {config.seed}, {config.epochs} epochs -> {out}/runs/{config.run_id}")
-    before = safe_state(config, out)
-    if before.state == "partial" and not force:
-        console.print(f"resuming from epoch {before.epochs_done} ({before.epochs_done} of {config.epochs} epochs "
-                      "already done)")
+    if safe_state(config, out).state == "partial" and not force:
+        try:
+            first = _resume_epoch(config, out)
+        except Exception:  # an unreadable checkpoint: the run fails below and records why
+            first = None
+        if first is not None:
+            console.print(f"resuming from epoch {first} ({first} of {config.epochs} epochs already done)")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
@@ -134,12 +138,7 @@ def train(
         job = bar.add_task("training", total=config.epochs)
 
         def report(row: dict) -> None:
-            rate = row["epoch_env_steps"] / row["wall_s"]
-            bar.console.print(
-                f"epoch {row['epoch']:3d}  test success {row['test_success_rate']:.3f}  "
-                f"train success {row['train_success_rate']:.3f}  final dist {row['test_final_distance']:.3f}  "
-                f"dher matches {row['dher_matches']}  assembled {row['dher_assembled_fraction']:.2f}  "
-                f"{rate:.0f} steps/s")
+            bar.console.print(_epoch_line(row, config.method), markup=False, highlight=False)
             bar.advance(job)
 
         try:
@@ -156,26 +155,47 @@ def train(
         raise typer.Exit(1)
 
 
+def _epoch_line(row: dict, method: str) -> str:
+    """An epoch's metrics row in one line: what every method has, plus DHER's own columns for DHER."""
+    line = (f"epoch {row['epoch']:3d}  test success {row['test_success_rate']:.3f}  "
+            f"train success {row['train_success_rate']:.3f}  final dist {row['test_final_distance']:.3f}  ")
+    if METHODS[method].replay == "dher":  # the other buffers report no matches: their columns hold zeros
+        line += f"dher matches {row['dher_matches']}  assembled {row['dher_assembled_fraction']:.2f}  "
+    return line + f"{row['epoch_env_steps'] / row['wall_s']:.0f} steps/s"
+
+
+def _resume_epoch(config, out: Path) -> int:
+    """The epoch the same command resumes from: what resume itself reads (the checkpoint, not the metrics)."""
+    from .experiment.checkpoint import resume_epoch
+
+    return resume_epoch(store.run_dir(out, config.run_id))
+
+
 def _say_train_interrupted(config, out: Path, code: int) -> None:
     """One line on what the interruption left, then exit 130 (Ctrl-C) or 143 (SIGTERM), as a shell would."""
     from .experiment.inventory import safe_state
 
-    state = safe_state(config, out)
-    if state.epochs_done:
-        typer.echo(f"interrupted: run {config.run_id} is resumable, {state.epochs_done} of {state.epochs} epochs "
-                   f"stored; the same command resumes it from epoch {state.epochs_done}", err=True)
+    first = _resume_epoch(config, out)
+    if first:
+        typer.echo(f"interrupted: run {config.run_id} is resumable, {first} of {config.epochs} epochs "
+                   f"stored; the same command resumes it from epoch {first}", err=True)
+    elif safe_state(config, out).state == "done":  # stopped while the finished run dropped its checkpoint
+        typer.echo(f"interrupted: run {config.run_id} had finished; the same command has nothing left to do",
+                   err=True)
     else:
         typer.echo(f"interrupted: run {config.run_id} finished no epoch yet; the same command starts it again",
                    err=True)
     raise typer.Exit(code)
 
 
-def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool, recorded: bool = False):
+    """The grid and its runs; ``recorded``: their ids from an earlier resolution where one is recorded (no torch)."""
     from .experiment.grid import expand, load_grid
+    from .experiment.run_ids import expand_recorded
 
     try:
         grid = load_grid(grid_name)
-        runs, skipped = expand(grid, seeds=seeds, epochs=epochs, smoke=smoke)
+        runs, skipped = (expand_recorded if recorded else expand)(grid, seeds=seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
     return grid, runs, skipped
@@ -185,14 +205,15 @@ def _hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
 
 
-def _execute(name: str, runs, skipped, out: Path, jobs: int | None, launcher: str, dry_run: bool, force: bool,
-             address: str | None) -> None:
+def _execute(grid_name: str, smoke: bool, runs, skipped, results: Path | None, jobs: int | None, launcher: str,
+             dry_run: bool, force: bool, address: str | None) -> None:
     """The body shared by `run` and `sweep`: plan, then launch what is missing."""
     from .experiment.interrupt import Interrupted, WorkerLost
     from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
     from .experiment.plan import check_writable, plan
     from .experiment.preflight import check_buildable
 
+    name, out = grid_name + (" (smoke)" if smoke else ""), _results(results, smoke)
     try:
         if launcher not in LAUNCHERS:
             raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
@@ -338,23 +359,31 @@ class _Progress:
                           markup=False, highlight=False)
 
 
+# The options `run` and `sweep` share, defined once.
+Jobs = Annotated[int | None, typer.Option(help="parallel runs (default: the number of cores)")]
+Launcher = Annotated[str, typer.Option(help="local, ray or slurm")]
+Address = Annotated[str | None, typer.Option(help="Ray cluster address to join (ray launcher)")]
+Results = Annotated[Path | None, typer.Option("--results", help=RESULTS_HELP, show_default=False)]
+DryRun = Annotated[bool, typer.Option(help="print the plan only")]
+Force = Annotated[bool, typer.Option(help="retrain finished runs too")]
+
+
 @app.command(short_help="every missing or unfinished run of a grid")
 def run(
     grid: str = typer.Argument(..., help="a shipped grid (fig3, velocity, snake, herplus, full) or a .toml path"),
     seeds: int = typer.Option(None, help="seeds per cell (default: the grid's; 1 with --smoke)"),
     epochs: int = typer.Option(None, help="epochs per run (default: the grid's schedule)"),
-    jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
-    launcher: str = typer.Option("local", help="local, ray or slurm"),
-    address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
-    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
+    jobs: Jobs = None,
+    launcher: Launcher = "local",
+    address: Address = None,
+    results: Results = None,
     smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs: every method and task in minutes"),
-    dry_run: bool = typer.Option(False, help="print the plan only"),
-    force: bool = typer.Option(False, help="retrain finished runs too"),
+    dry_run: DryRun = False,
+    force: Force = False,
 ) -> None:
     """Run every missing or incomplete run of a grid; finished runs are skipped."""
     spec, runs, skipped = _grid_runs(grid, seeds, epochs, smoke)
-    _execute(spec.name + (" (smoke)" if smoke else ""), runs, skipped, _results(results, smoke), jobs, launcher,
-             dry_run, force, address)
+    _execute(spec.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
 
 
 @app.command(short_help="a one-factor sweep built on the fly")
@@ -365,13 +394,13 @@ def sweep(
     methods: str = typer.Option(None, help="comma-separated methods (default: plain,her,herplus,dher)"),
     seeds: int = typer.Option(5, help="seeds per cell"),
     epochs: int = typer.Option(None, help="epochs per run (default: the algorithm's)"),
-    jobs: int = typer.Option(None, help="parallel runs (default: the number of cores)"),
-    launcher: str = typer.Option("local", help="local, ray or slurm"),
-    address: str = typer.Option(None, help="Ray cluster address to join (ray launcher)"),
-    results: Path = typer.Option(None, "--results", help=RESULTS_HELP, show_default=False),
+    jobs: Jobs = None,
+    launcher: Launcher = "local",
+    address: Address = None,
+    results: Results = None,
     smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs"),
-    dry_run: bool = typer.Option(False, help="print the plan only"),
-    force: bool = typer.Option(False, help="retrain finished runs too"),
+    dry_run: DryRun = False,
+    force: Force = False,
 ) -> None:
     """A one-factor sweep built on the fly; the same path as `run`."""
     from .experiment.grid import expand, sweep_grid
@@ -381,8 +410,7 @@ def sweep(
         runs, skipped = expand(grid, seeds=1 if smoke else seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    _execute(grid.name + (" (smoke)" if smoke else ""), runs, skipped, _results(results, smoke), jobs, launcher,
-             dry_run, force, address)
+    _execute(grid.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
 
 
 @app.command(short_help="where each stored or planned run stands")
@@ -396,7 +424,8 @@ def status(
 ) -> None:
     """Per run: done / running / partial / failed / missing / corrupt, epochs and CPU time.
 
-    Reads only: works on read-only storage; an unreadable run folder is named and skipped.
+    Reads only: works on read-only storage; an unreadable run folder is named and skipped. A grid's run ids
+    are resolved once (which loads torch) and then read from a record in the user's cache folder.
     """
     from .experiment.inventory import stored_runs
     from .experiment.plan import plan
@@ -407,7 +436,7 @@ def status(
         runs, problems = stored_runs(out)
         name = str(out)
     else:
-        spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke)
+        spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke, recorded=True)
         name = spec.name + (" (smoke)" if smoke else "")
     states, counts, left = plan(runs, out)
     spent = sum(s.cpu_s for s in states)

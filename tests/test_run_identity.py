@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import os
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ from dherbench.cli import app
 from dherbench.environments import TASKS, make_env
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig, canonical, config_hash
+from dherbench.experiment.grid import expand, load_grid
 from dherbench.experiment.migrate import legacy_run_id, migrate_folder
 from dherbench.experiment.train import build_run, train
 
@@ -102,7 +104,7 @@ def test_config_json_holds_the_effective_configuration_and_provenance(tmp_path):
     saved = store.read_json(store.run_dir(tmp_path, config.run_id) / store.CONFIG)
     assert config_hash(saved["effective"]) == saved["run_id"] == config.run_id
     assert saved["effective"] == canonical(config.resolved().effective())
-    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0  # DQN on Dy-Snake: Baselines deepq's gamma (issue 14)
+    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0  # DQN on Dy-Snake: Baselines deepq's gamma (0.2.0)
     provenance = saved["provenance"]
     import dherbench
 
@@ -248,6 +250,47 @@ def test_analysis_commands_do_not_import_torch_or_sb3(command, tmp_path):
     assert "LOADED False False" in out, out
 
 
+def test_status_of_a_grid_loads_no_torch_once_its_run_ids_are_recorded_and_they_are_the_resolved_ones(tmp_path):
+    grid, options = "velocity", {"seeds": 2, "epochs": 3, "smoke": True}
+    flags = [f"--{k}" if v is True else f"--{k}={v}" for k, v in options.items()]
+    code = ("import sys\nfrom dherbench.cli import app\n"
+            "try:\n    app(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+            "print('LOADED', 'torch' in sys.modules, 'stable_baselines3' in sys.modules, file=sys.stderr)")
+
+    def status():
+        return subprocess.run([sys.executable, "-c", code, "status", grid, *flags, "--results", str(tmp_path / "r"),
+                               "--json"], env={**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")},
+                              capture_output=True, text=True)
+
+    first, again = status(), status()  # the first resolves the ids (and records them), the second reads them
+    assert "LOADED False False" in again.stderr, again.stderr
+    resolved = [c.run_id for c in expand(load_grid(grid), **options)[0]]  # with the training stack
+    assert [r["run_id"] for r in json.loads(again.stdout)["runs"]] == resolved
+    assert [r["run_id"] for r in json.loads(first.stdout)["runs"]] == resolved
+
+
+def test_a_run_id_record_is_another_for_another_library_version_and_an_unreadable_one_is_resolved_again(
+        tmp_path, monkeypatch):
+    from dherbench.experiment import run_ids
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    key = run_ids.resolver()["key"]
+    with monkeypatch.context() as patched:
+        patched.setattr(run_ids.provenance, "installed_version", lambda name: "9.9" if name == "stable-baselines3" else "1")
+        run_ids.resolver.cache_clear()
+        assert run_ids.resolver()["key"] != key
+    run_ids.resolver.cache_clear()
+    assert run_ids.resolver()["key"] == key
+    grid = load_grid("herplus")
+    runs, _ = run_ids.expand_recorded(grid, smoke=True)
+    record = run_ids.records_folder() / f"{key}.json"
+    assert record.exists()
+    record.write_text("{not json")
+    again, _ = run_ids.expand_recorded(grid, smoke=True)
+    assert [r.run_id for r in again] == [r.run_id for r in runs] == [c.run_id for c in expand(grid, smoke=True)[0]]
+    assert json.loads(record.read_text())["runs"]
+
+
 def test_observation_arrays_are_not_shared_between_effective_configs():
     a = RunConfig("dy-reaching", "her").resolved().effective()
     a["algorithm"]["arguments"]["policy_kwargs"]["net_arch"].append(1)
@@ -307,7 +350,7 @@ def test_only_the_store_spells_the_run_folder_layout():
 
 @pytest.mark.parametrize("task, method", [("dy-reaching", "dher"), ("dy-circling", "her"), ("dy-snake", "plain")])
 def test_a_configuration_stored_before_settings_were_added_translates_to_todays(task, method, tmp_path):
-    """Issues 13 and 14 added settings; a run stored before them is re-keyed at their earlier values."""
+    """0.2.0 added settings; a run stored before them is re-keyed at their earlier values."""
     from dherbench.experiment.migrate import migrate_folder, translate
 
     earlier = {"dy-snake": dict(env_kwargs=(("step_order", "food_first"),), hyperparameters=(("double_q", False),))
