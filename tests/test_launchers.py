@@ -54,7 +54,10 @@ def test_a_local_ray_listens_on_loopback_only_and_stops_with_the_launcher(tmp_pa
     names = {name for name, _, _ in listening}
     assert {"gcs_server", "raylet", "ray::run_one"} <= names, listening  # it saw Ray's servers and the run's worker
     assert [entry for entry in listening if not _is_loopback(entry[1])] == []
-    _, alive = psutil.wait_procs([p for pid, p in processes.items() if pid != this.pid], timeout=20)
+    # Ray's agents leave on their own after ray.shutdown(): within seconds on an idle machine, but one was still
+    # up after 20 s with both cores training (and they took 55-115 s after a killed driver): they must leave,
+    # and the wait is long enough for a loaded machine
+    _, alive = psutil.wait_procs([p for pid, p in processes.items() if pid != this.pid], timeout=150)
 
     def running(process):  # a zombie that no one has reaped yet holds no socket and runs nothing
         try:

@@ -16,7 +16,7 @@ from dherbench.cli import app
 from dherbench.experiment import grid
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_GRIDS = ("fig3", "full", "herplus", "snake", "velocity")
+PAPER_GRIDS = ("fig3", "full", "goalview", "herplus", "snake", "velocity")
 
 
 @pytest.fixture(scope="module")
@@ -59,10 +59,10 @@ def test_installed_wheel_runs_the_cli_from_another_directory(wheel, tmp_path):
     assert (version.returncode, version.stdout.strip()) == (0, f"dherbench {dherbench.__version__}")
     plan = dherbench_cli("run", "fig3", "--dry-run")
     assert plan.returncode == 0, plan.stderr
-    assert "fig3: 75 runs" in plan.stdout
+    assert "fig3: 105 runs" in plan.stdout
     unknown = dherbench_cli("run", "fig9")
     assert unknown.returncode == 2
-    assert "choose one of fig3, full, herplus, snake, velocity or give a path" in unknown.stderr
+    assert "choose one of fig3, full, goalview, herplus, snake, velocity or give a path" in unknown.stderr
 
 
 def test_version_is_single_sourced():
