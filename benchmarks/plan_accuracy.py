@@ -42,7 +42,7 @@ def main() -> None:
     runs = stored(parser.parse_args().results)
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
     for _, config, cpu, episodes in runs:
-        for key in ((config.task, config.algo, config.method), (config.task, config.algo)):
+        for key in plan.speed_keys(config.task, config.algo, config.method):
             totals[key][0] += cpu
             totals[key][1] += episodes
     print("| run | task | method | CPU min taken | CPU min planned (others) | planned / taken |")
@@ -50,7 +50,7 @@ def main() -> None:
     planned_sum = taken_sum = 0.0
     for run_id, config, cpu, episodes in runs:
         speed = {}
-        for key in ((config.task, config.algo, config.method), (config.task, config.algo)):
+        for key in plan.speed_keys(config.task, config.algo, config.method):
             s, n = totals[key][0] - cpu, totals[key][1] - episodes
             if n > 0:
                 speed[key] = s / n

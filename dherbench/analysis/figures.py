@@ -114,23 +114,26 @@ def legend_name(method: str, algo: str) -> str:
     return METHODS[method].legend(algo)
 
 
-def figure_grid(spec: FigureSpec):
+def figure_grid(name: str):
     """The grid a figure's runs come from (None when its file is gone or broken: nothing is expected)."""
     from ..experiment.grid import load_grid
 
     try:
-        return load_grid(spec.grid)
+        return load_grid(name)
     except ValueError:
         return None
 
 
-def expected_seeds(grid_name: str) -> dict[tuple[str, str, float, str | None], set[int]]:
-    """(task, method, velocity, variant) -> the seeds the grid asks for (any schedule: cells, not run ids)."""
-    from ..experiment.grid import expand_cells, load_grid
+def expected_seeds(grid) -> dict[tuple[str, str, float, str | None], set[int]]:
+    """(task, method, velocity, variant) -> the seeds ``grid`` asks for (any schedule: cells, not run ids);
+    nothing for no grid."""
+    from ..experiment.grid import expand_cells
 
+    if grid is None:
+        return {}
     try:
-        runs, _ = expand_cells(load_grid(grid_name), resolve=False)
-    except ValueError:  # a grid file removed or broken: nothing is expected
+        runs, _ = expand_cells(grid, resolve=False)
+    except ValueError:  # a grid that names what no longer exists: nothing is expected
         return {}
     cells: dict[tuple[str, str, float, str | None], set[int]] = {}
     for cell, config in runs:
@@ -259,11 +262,11 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) 
     if task is None:
         raise ValueError(f"figure {spec.id} has no curves of its own; use overview_data or final_data")
     velocity = default_velocity(task) if spec.velocity is None else spec.velocity
-    grid = figure_grid(spec)
+    grid = figure_grid(spec.grid)
     cells = figure_cells(spec, grid)
     variants = {m: grid.variants_of(m) for m in spec.methods} if grid is not None else {}
     selection = select(frame, task, velocity, spec.methods, variants, grid_request(grid, task))
-    expected = expected_seeds(spec.grid)
+    expected = expected_seeds(grid)
     methods = []
     for method, variant in cells:
         name = variant.name if variant is not None else None
@@ -443,7 +446,8 @@ def run_final_scores(curves_: list[np.ndarray]) -> np.ndarray:
 
 
 def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
-    cells = expected_seeds(grid)
+    grid_spec = figure_grid(grid)
+    cells = expected_seeds(grid_spec)
     methods = list(METHODS)
     columns = sorted({(t, v) for (t, _, v, _) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
     if not frame.empty:
@@ -455,7 +459,6 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     running = np.zeros_like(counts)
     expected = np.zeros_like(counts)
     notes = []
-    grid_spec = figure_grid(FigureSpec("overview", "", grid))
     for j, (task, velocity) in enumerate(columns):
         selection = select(frame, task, velocity, methods, request=grid_request(grid_spec, task))
         notes += [f"{get_task(task).paper_name} v={velocity:g}: {line}" for line in selection.ignored]

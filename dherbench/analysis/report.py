@@ -428,15 +428,18 @@ def _schedule_line(data: FigureData) -> str:
     return text + "."
 
 
+def _estimate_columns(r: TestResult) -> tuple[str, str, str]:
+    """A test's estimate [CI], P(improvement) [CI] and seeds per sample, as table cells."""
+    if r.estimate is None:
+        return "-", "-", "-"
+    poi = r.poi.format(2) if r.poi is not None else "-"
+    return r.estimate.format(3), poi, ", ".join(str(n) for n in r.estimate.n)
+
+
 def _format_test(r: TestResult) -> str:
     metric = METRIC_NAMES.get(r.test.metric, None) if isinstance(r.test.metric, str) else \
         f"success at x = {r.test.metric:g}"
-    if r.estimate is None:
-        estimate, poi, seeds = "-", "-", "-"
-    else:
-        estimate = r.estimate.format(3)
-        poi = r.poi.format(2) if r.poi is not None else "-"
-        seeds = ", ".join(str(n) for n in r.estimate.n)
+    estimate, poi, seeds = _estimate_columns(r)
     missing = [f"no data: {_group_missing(r.missing)}"] if r.missing else []
     comment = "; ".join(missing + r.warnings + ([r.test.note] if r.test.note else []))
     return f"| {r.test.label} | {metric} | {estimate} | {poi} | {seeds} | **{r.verdict}** | {comment} |"
@@ -506,11 +509,8 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
 
 
 def _format_hypothesis_test(r: TestResult) -> str:
-    if r.estimate is None:
-        return f"| {r.test.label} | - | - | - | **{r.verdict}** |"
-    poi = r.poi.format(2) if r.poi is not None else "-"
-    return (f"| {r.test.label} | {r.estimate.format(3)} | {poi} | {', '.join(str(n) for n in r.estimate.n)} | "
-            f"**{r.verdict}** |")
+    estimate, poi, seeds = _estimate_columns(r)
+    return f"| {r.test.label} | {estimate} | {poi} | {seeds} | **{r.verdict}** |"
 
 
 def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, FigureData], claims, drawn,

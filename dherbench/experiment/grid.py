@@ -84,13 +84,6 @@ class Grid:
     def variants_of(self, method: str) -> tuple[Variant, ...]:
         return tuple(v for v in self.variants if method in v.methods)
 
-    def variant(self, name: str) -> Variant:
-        for v in self.variants:
-            if v.name == name:
-                return v
-        raise ValueError(f"grid {self.name} has no variant {name!r}; its variants: "
-                         f"{', '.join(v.name for v in self.variants) or 'none'}")
-
 
 def available_grids() -> list[str]:
     """The names of the shipped grids (``dherbench/sweeps/*.toml``)."""

@@ -31,27 +31,31 @@ FALLBACK_S_PER_EPISODE = {"ddpg": 0.30, "td3": 0.30, "sac": 0.30, "dqn": 0.15}
 _SPEED_COLUMNS = ("task", "algo", "method", "episodes", "cpu_s")
 
 
-def measured_speed(out: str | Path) -> dict[tuple, float]:
-    """CPU seconds per training episode over every stored epoch that recorded its CPU time.
+def speed_keys(task: str, algo: str, method: str) -> tuple[tuple, tuple]:
+    """The keys a run's speed is pooled under, most specific first: (task, algo, method), (task, algo)."""
+    return (task, algo, method), (task, algo)
 
-    Keys: (task, algo, method) and (task, algo), the second pooling the methods.
-    """
+
+def measured_speed(out: str | Path) -> dict[tuple, float]:
+    """CPU seconds per training episode over every stored epoch that recorded its CPU time (``speed_keys``)."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
     for metrics in Path(out, store.RUNS).glob(f"*/{store.METRICS}"):
         try:
-            table = pq.read_table(metrics)
-            if not set(_SPEED_COLUMNS) <= set(table.column_names) or table.num_rows == 0:
+            if not set(_SPEED_COLUMNS) <= set(pq.read_schema(metrics).names):
+                continue  # stored before cpu_s was recorded
+            table = pq.read_table(metrics, columns=list(_SPEED_COLUMNS))
+            if table.num_rows == 0:
                 continue
             columns = {c: table.column(c).to_pylist() for c in _SPEED_COLUMNS}
         except Exception:
             continue
         episodes, cpu = columns["episodes"], columns["cpu_s"]
-        key = (columns["task"][0], columns["algo"][0], columns["method"][0])
+        keys = speed_keys(columns["task"][0], columns["algo"][0], columns["method"][0])
         for i, seconds in enumerate(cpu):
             if seconds is None or episodes[i] is None:
                 continue
             n = episodes[i] - (episodes[i - 1] if i > 0 and episodes[i - 1] is not None else 0)
-            for k in (key, key[:2]):
+            for k in keys:
                 totals[k][0] += float(seconds)
                 totals[k][1] += float(n)
     return {k: s / n for k, (s, n) in totals.items() if n > 0}
@@ -59,7 +63,7 @@ def measured_speed(out: str | Path) -> dict[tuple, float]:
 
 def seconds_per_episode(speed: dict[tuple, float], config: RunConfig) -> float:
     """The most specific measured speed for this run, else the algorithm's fallback."""
-    for key in ((config.task, config.algo, config.method), (config.task, config.algo)):
+    for key in speed_keys(config.task, config.algo, config.method):
         if key in speed:
             return speed[key]
     return FALLBACK_S_PER_EPISODE[config.algo]
