@@ -36,12 +36,17 @@ def test_a_local_ray_listens_on_loopback_only_and_stops_with_the_launcher(tmp_pa
     psutil = pytest.importorskip("psutil")  # Ray ships its own copy (ray/thirdparty_files), on the path once imported
     runs, _ = expand(load_grid("herplus"), smoke=True)
     this = psutil.Process()
+    # children from earlier tests are not this Ray's: the local launcher's spawn pool leaves multiprocessing's
+    # resource tracker, which lives as long as this process does by design
+    earlier = {process.pid for process in this.children(recursive=True)}
     listening, processes = set(), {}
 
     def look(update):
         if not update["pending"]:
             return
         for process in [this, *this.children(recursive=True)]:
+            if process.pid in earlier:
+                continue
             try:
                 name, sockets = process.name(), process.net_connections(kind="tcp")
             except psutil.Error:  # it ended between the listing and the look
