@@ -15,6 +15,7 @@ from . import __version__
 from .experiment import store
 from .baselines.methods import ALGOS, METHODS
 from .environments import TASKS
+from .experiment.grid import available_grids
 from .experiment.interrupt import sigterm_as_interrupt
 from .textout import keep_words_whole_in_help, pack, to_json
 
@@ -370,7 +371,7 @@ Force = Annotated[bool, typer.Option(help="retrain finished runs too")]
 
 @app.command(short_help="every missing or unfinished run of a grid")
 def run(
-    grid: str = typer.Argument(..., help="a shipped grid (fig3, velocity, snake, herplus, full) or a .toml path"),
+    grid: str = typer.Argument(..., help=f"a shipped grid ({', '.join(available_grids())}) or a .toml path"),
     seeds: int = typer.Option(None, help="seeds per cell (default: the grid's; 1 with --smoke)"),
     epochs: int = typer.Option(None, help="epochs per run (default: the grid's schedule)"),
     jobs: Jobs = None,

@@ -112,6 +112,13 @@ def test_render_names_its_gif_option_gif():
     assert "--gif" in _invoke("render", "--help").output
 
 
+def test_run_help_names_every_shipped_grid():
+    from dherbench.experiment.grid import available_grids
+
+    text = " ".join(_invoke("run", "--help").output.split())
+    assert available_grids() and all(name in text for name in available_grids())
+
+
 # --- smoke runs stay out of the reference results ------------------------------------------------------------
 
 
