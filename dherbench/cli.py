@@ -52,7 +52,7 @@ def envs(as_json: bool = typer.Option(False, "--json", help="machine-readable ou
     """List the four dynamic-goal tasks with their parameters and defaults."""
     rows = [{"name": spec.name, "gymnasium_id": spec.env_id, "paper_name": spec.paper_name,
              "algorithm": spec.default_algo, "max_velocity": spec.velocity_limit(),  # with the default goal_start
-             "parameters": spec.parameters()} for spec in TASKS.values()]
+             "parameters": spec.parameters(), "named_settings": spec.named_settings} for spec in TASKS.values()]
     if as_json:
         typer.echo(to_json(rows))
         return
@@ -63,6 +63,10 @@ def envs(as_json: bool = typer.Option(False, "--json", help="machine-readable ou
         typer.echo("\n".join(pack(head, width, separator="   ", hanging="  ")))
         params = [f"{k}={v!r}" for k, v in row["parameters"].items()]
         typer.echo("\n".join(pack(params, width, indent="    ")))
+        for name, choices in row["named_settings"].items():  # e.g. Dy-Snake's geometry
+            meaning = [f"{name}={choice!r}: " + ", ".join(f"{k}={v!r}" for k, v in values.items())
+                       for choice, values in choices.items()]
+            typer.echo("\n".join(pack(meaning, width, separator="; ", indent="    ")))
 
 
 def _fail(message: str) -> None:

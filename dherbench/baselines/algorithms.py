@@ -23,6 +23,9 @@ from stock SB3 is changed; everything else is SB3's own code path:
   with, uses double Q-learning by default; SB3's DQN does not): the next
   action is the online network's argmax, valued by the target network.
   ``double_q=False`` is SB3's own ``train``, untouched.
+- ``StopsBetweenRollouts``: lets the train loop end ``learn`` after a given
+  episode, once its last transition is stored and trained on (SB3's own way,
+  a callback's ``on_step`` returning False, drops the transition it has seen).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, SAC, TD3
 from stable_baselines3.td3.policies import MultiInputPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
+from stable_baselines3.common.type_aliases import RolloutReturn
 from stable_baselines3.common.utils import polyak_update
 
 from ..seam import sb3
@@ -252,6 +256,37 @@ class CompanionDQN(DQN):
         self.exploration_rate = self.exploration_schedule(progress_remaining)
 
 
+class StopsBetweenRollouts:
+    """Ends ``learn`` at the next rollout boundary once ``stop_collecting`` was called.
+
+    SB3 stops a ``learn`` call when a callback's ``on_step`` returns False, but it
+    asks before storing the step the callback has just seen: the step is taken,
+    counted and lost, and an episode buffer keeps that episode open. Called from
+    ``on_step`` instead, ``stop_collecting`` lets the rollout finish as usual (the
+    step stored, DQN's target clock and epsilon advanced, the rollout's gradient
+    steps run) and ends ``learn`` before the next rollout takes a step. With
+    DQN's one-step rollouts that is right after the step that asked. Each
+    ``learn`` call starts with no stop pending. Mixed in before the algorithm.
+    """
+
+    _stop_pending = False
+
+    def stop_collecting(self) -> None:
+        self._stop_pending = True
+
+    def learn(self, *args, **kwargs):
+        self._stop_pending = False
+        try:
+            return super().learn(*args, **kwargs)
+        finally:
+            self._stop_pending = False
+
+    def collect_rollouts(self, env, callback, *args, **kwargs) -> RolloutReturn:
+        if self._stop_pending:
+            return RolloutReturn(0, 0, continue_training=False)
+        return super().collect_rollouts(env, callback, *args, **kwargs)
+
+
 class RecordsTrainStats:
     """Keeps the losses each ``train`` call logs, so an epoch can report their mean.
 
@@ -281,17 +316,17 @@ class RecordsTrainStats:
         return {name: float(np.mean(v)) if v else float("nan") for name, v in stats.items()}
 
 
-class StatsTD3(RecordsTrainStats, EpisodeBatchNormalizer, TD3):
+class StatsTD3(StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, TD3):
     pass
 
 
-class StatsSAC(RecordsTrainStats, EpisodeBatchNormalizer, SAC):
+class StatsSAC(StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, SAC):
     pass
 
 
-class StatsCompanionDDPG(RecordsTrainStats, EpisodeBatchNormalizer, CompanionDDPG):
+class StatsCompanionDDPG(StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, CompanionDDPG):
     pass
 
 
-class StatsCompanionDQN(RecordsTrainStats, CompanionDQN):
+class StatsCompanionDQN(StopsBetweenRollouts, RecordsTrainStats, CompanionDQN):
     pass

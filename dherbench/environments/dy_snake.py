@@ -26,7 +26,9 @@ from dherbench.environments.rewards import (
     reward_from_distance,
 )
 
-# Two sources disagree on the grid and the action set; keep both runnable.
+# Two sources disagree on the grid and the action set; keep both runnable. Registered as Dy-Snake's
+# named setting ``geometry`` (``--env geometry=companion``; registry.TaskSpec.named_settings). The food's
+# drift is the same in both: one cell per step "down" (+y), wrapping (companion: reward_dir=2).
 SNAKE_PRESETS = {
     "paper": dict(width=30, height=40, n_actions=4),
     "companion": dict(width=20, height=20, n_actions=5),

@@ -15,7 +15,7 @@ import numpy as np
 from .dy_circling import DyCirclingEnv
 from .dy_pushing import DyPushingEnv
 from .dy_reaching import DyReachingEnv
-from .dy_snake import DySnakeEnv
+from .dy_snake import SNAKE_PRESETS, DySnakeEnv
 from .fetch_base import REACH_REGION, TABLE_REGION, max_line_velocity
 
 # The Fetch tasks render through MuJoCo at the requested size, with this camera: closer than
@@ -38,6 +38,13 @@ class TaskSpec:
     # the task's own choices for replay-buffer options, by replay key (between the method's and the
     # run's overrides, so they show in the effective configuration and the id)
     replay_defaults: dict = field(default_factory=dict)
+    # the train loop's protocol for this task (hashed into its run ids; experiment.config): bumped for a
+    # task whose runs a train-loop change makes compute something else, so other tasks' ids stay
+    protocol: int = 1
+    # named settings that stand for several parameters at once, {name: {choice: {parameter: value}}}
+    # (Dy-Snake's geometry: the paper's grid and actions or the companion code's); ``expand`` replaces
+    # them before anything is built or hashed, so a named setting and its parameters give one run id
+    named_settings: dict = field(default_factory=dict)
 
     @property
     def entry_point(self) -> str:
@@ -51,6 +58,24 @@ class TaskSpec:
             for name, p in sig.parameters.items()
             if name != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
         }
+
+    def expand(self, kwargs: dict) -> dict:
+        """``kwargs`` with each named setting replaced by the parameters it stands for.
+
+        One-line errors for an unknown choice, and for a parameter given beside a
+        named setting that sets it to another value (which of the two was meant?).
+        """
+        expanded = {k: v for k, v in kwargs.items() if k not in self.named_settings}
+        for name in sorted(set(kwargs) & set(self.named_settings)):
+            choices, choice = self.named_settings[name], kwargs[name]
+            if not isinstance(choice, str) or choice not in choices:
+                raise ValueError(f"unknown {name} {choice!r} for {self.name}; choose one of {', '.join(sorted(choices))}")
+            for parameter, value in choices[choice].items():
+                if parameter in expanded and expanded[parameter] != value:
+                    raise ValueError(f"{parameter}={expanded[parameter]!r} contradicts {name}={choice} "
+                                     f"({parameter}={value!r}); give one or the other")
+                expanded[parameter] = value
+        return expanded
 
     def velocity_limit(self, overrides: dict | None = None) -> float | None:
         """Largest velocity the task takes with these parameters (None: any).
@@ -86,8 +111,11 @@ TASKS: dict[str, TaskSpec] = {
                  _FETCH_RENDER),
         TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", "ddpg", True,
                  max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER),
+        # protocol 2: an epoch ends after its last episode's final (terminal) step is stored and
+        # trained on; protocol 1 dropped that step (CHANGELOG, issue 19)
         TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", "dqn", False, None,
-                 grid_env_kwargs=False, replay_defaults=_SNAKE_REPLAY),
+                 grid_env_kwargs=False, replay_defaults=_SNAKE_REPLAY, protocol=2,
+                 named_settings={"geometry": SNAKE_PRESETS}),
     )
 }
 
@@ -108,6 +136,11 @@ def register_all() -> None:
 
 
 def make_env(task: str, **kwargs) -> gym.Env:
-    """``gymnasium.make`` by short name; episodes last the task's ``horizon`` (default: the paper's 50)."""
+    """``gymnasium.make`` by short name; episodes last the task's ``horizon`` (default: the paper's 50).
+
+    Named settings (``TaskSpec.named_settings``, e.g. ``geometry="companion"`` on
+    Dy-Snake) are expanded into the parameters they stand for.
+    """
     register_all()
-    return gym.make(get_task(task).env_id, **kwargs)
+    spec = get_task(task)
+    return gym.make(spec.env_id, **spec.expand(kwargs))

@@ -12,9 +12,12 @@ changing a default in code gives a new one. Classes are named by their
 registry entries (a class moved to another module computes the same);
 ``classes()`` gives their Python names for the provenance.
 
-``PROTOCOL`` numbers what the train loop does with a configuration (epoch
-layout, evaluation seeds, the success rule); it is hashed too, and bumped by
-any change that makes the same configuration compute something else.
+The task's ``protocol`` (``TaskSpec.protocol``) numbers what the train loop
+does with its configurations (epoch layout, evaluation seeds, the success rule,
+where an epoch ends); it is hashed too, and bumped, for the tasks it concerns
+only, by any change that makes the same configuration compute something else.
+It is per task so that a fix that changes only one task's runs leaves every
+other task's run ids, and their stored runs, as they are.
 """
 
 from __future__ import annotations
@@ -30,7 +33,6 @@ from dataclasses import asdict, dataclass, field, replace
 from ..environments import get_task
 from ..environments.base import HORIZON
 
-PROTOCOL = 1
 SCHEDULE_KEYS = ("epochs", "episodes_per_epoch", "test_episodes")
 RUN_LEVEL_TASK_PARAMETERS = {"velocity": "--velocity", "reward_type": "the method"}  # not settable by --env
 
@@ -61,15 +63,16 @@ class RunConfig:
                              f"use {spec.default_algo}")
         hyperparameters = dict(self.hyperparameters)
         check_overrides(method, algo, hyperparameters)
-        env_kwargs = dict(self.env_kwargs)
+        env_kwargs = spec.expand(dict(self.env_kwargs))  # geometry="companion" -> width, height, n_actions
         for name, where in RUN_LEVEL_TASK_PARAMETERS.items():
             if name in env_kwargs:
                 raise ValueError(f"task parameter {name} is set by {where}, not by --env")
         parameters = spec.parameters()
         unknown = sorted(set(env_kwargs) - set(parameters))
         if unknown:
+            valid = [p for p in parameters if p not in RUN_LEVEL_TASK_PARAMETERS] + sorted(spec.named_settings)
             raise ValueError(f"unknown task parameter {', '.join(unknown)} for {spec.name}; choose from "
-                             f"{', '.join(p for p in parameters if p not in RUN_LEVEL_TASK_PARAMETERS)}")
+                             f"{', '.join(valid)}")
         velocity = parameters["velocity"] if self.velocity is None else self.velocity
         velocity = _check_velocity(spec, velocity, env_kwargs)
         n_envs = algo.n_envs
@@ -116,7 +119,7 @@ class RunConfig:
         facts = {"distance_threshold": parameters["distance_threshold"],
                  "terminal_on_success": bool(spec.env_class.terminates_on_success), "seed": self.seed}
         effective = {
-            "protocol": PROTOCOL,
+            "protocol": spec.protocol,
             "seed": self.seed,
             "task": {"name": spec.name, "parameters": parameters,
                      "terminates_on_success": facts["terminal_on_success"]},

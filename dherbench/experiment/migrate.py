@@ -38,6 +38,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from filelock import FileLock, Timeout
 
+from ..environments import get_task
 from . import store
 from .config import RunConfig, canonical, config_hash
 from .provenance import provenance
@@ -174,6 +175,13 @@ CHANGED_WITHOUT_A_SETTING = (
      "the done rule) with no setting that restores it"),
 )
 
+# Train-loop changes (a task's protocol, TaskSpec.protocol): a run made under an earlier protocol computed
+# something today's loop does not, whatever its settings. (task, protocol) -> what that protocol changed.
+PROTOCOL_CHANGES = {
+    ("dy-snake", 2): "an epoch ends after its last episode's terminal step is stored and trained on "
+                     "(protocol 1 dropped that step; issue 19)",
+}
+
 
 def translate(effective: dict) -> dict:
     """A stored effective configuration in today's settings (a copy), per the tables above."""
@@ -201,6 +209,11 @@ def translate_run(folder: Path, dry_run: bool = False) -> Migration:
     except ValueError:
         pass
     task, replay = saved["effective"]["task"]["name"], saved["effective"]["replay"]["name"]
+    stored, today = saved["effective"].get("protocol"), get_task(task).protocol
+    if stored != today:
+        reason = PROTOCOL_CHANGES.get((task, today), "the train loop changed")
+        return Migration(folder, name, None, "refused",
+                         f"made under protocol {stored}, today's for {task} is {today}: {reason}")
     for tasks, replays, reason in CHANGED_WITHOUT_A_SETTING:
         if task in tasks and replay in replays:
             return Migration(folder, name, None, "refused", f"today's code cannot compute it again: {reason}")

@@ -35,7 +35,13 @@ EVAL_SEED_OFFSET = 1_000_003  # test episodes never reuse a training seed
 
 
 class EpisodeStats(BaseCallback):
-    """Counts finished training episodes and their any-step success; stops at a target."""
+    """Counts finished training episodes and their any-step success; ends ``learn`` after ``stop_after``.
+
+    It ends it through the model's ``stop_collecting`` (``StopsBetweenRollouts``),
+    not by returning False: SB3 asks ``on_step`` before it stores the step, so
+    returning False would drop the epoch's last transition, a terminal one, and
+    leave an episode buffer's episode open across the next epoch's reset.
+    """
 
     def __init__(self, stop_after: int | None = None):
         super().__init__()
@@ -53,7 +59,9 @@ class EpisodeStats(BaseCallback):
             self.episodes += 1
             self.successes += int(self._hit[k])
             self._hit[k] = False
-        return self.stop_after is None or self.episodes < self.stop_after
+        if self.stop_after is not None and self.episodes >= self.stop_after:
+            self.model.stop_collecting()
+        return True
 
 
 @dataclass
@@ -192,7 +200,8 @@ def train_epoch(run: Run, epoch: int) -> dict:
     steps_before = model.num_timesteps
     # Episodes of fixed length: the epoch ends with its step budget (ending it from the callback
     # would skip the last cycle's updates). Episodes that end on success (Dy-Snake): after a
-    # number of episodes, whatever their lengths.
+    # number of episodes, whatever their lengths, once the last one's final step is stored and
+    # trained on (EpisodeStats).
     stats = EpisodeStats(stop_after=config.episodes_per_epoch if run.effective["task"]["terminates_on_success"]
                          else None)
     model.learn(

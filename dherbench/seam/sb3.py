@@ -24,7 +24,7 @@ SUPPORTED = "2.9.x"  # the minor version the code and its exactness tests were w
 INSTALLED = stable_baselines3.__version__
 
 # hooks our subclasses override (an override of a renamed hook would silently never run) ...
-ALGORITHM_OVERRIDES = ("_sample_action", "_setup_model", "_store_transition")
+ALGORITHM_OVERRIDES = ("_sample_action", "_setup_model", "_store_transition", "collect_rollouts", "learn")
 DQN_OVERRIDES = ("_on_step",)
 HER_BUFFER_OVERRIDES = ("_compute_episode_length",)
 VEC_NORMALIZE_OVERRIDES = ("_normalize_obs",)  # Baselines' normaliser clips before normalising
