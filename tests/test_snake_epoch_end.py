@@ -119,3 +119,13 @@ def test_envs_lists_the_geometry_choices():
     output = CliRunner().invoke(app, ["envs"]).output
     assert "geometry='companion': width=20, height=20, n_actions=5" in output
     assert "geometry='paper': width=30, height=40, n_actions=4" in output
+
+
+def test_the_report_states_the_dy_snake_findings_in_figure_6s_section(tmp_path):
+    from dherbench.analysis import write_report
+    from dherbench.analysis.report import FIGURE_FINDINGS
+
+    text = write_report(tmp_path / "empty").path.read_text()
+    section = text.split("## Figure 6: Dy-Snake", 1)[1].split("\n## ", 1)[0]
+    assert FIGURE_FINDINGS["6"] and all(paragraph in section for paragraph in FIGURE_FINDINGS["6"])
+    assert "Why plain DQN fails here" not in text.replace(section, "")

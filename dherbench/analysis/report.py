@@ -508,6 +508,39 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
     ]
 
 
+# What a figure's section states beside its data: findings measured by the benchmarks named in them, not
+# computed from the stored runs (their numbers change only when those benchmarks are measured again).
+FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
+    "6": (
+        "**Why plain DQN fails here (issue 19).** Its Q leaves the returns' bounds: a step costs -1 and an episode "
+        "lasts at most 50 steps, its time-limit end stored as terminal, so no return is below -50, yet plain DQN's "
+        "mean Q falls about 1 per target update, past -50 within 30 epochs, while DQN+HER's and DHER's stay bounded. "
+        "The update's targets are computed as intended (terminal flags at catches and time limits, next "
+        "observations at episode ends, the double-Q target, target updates every 500 steps); the drift comes from "
+        "the Huber loss (OpenAI Baselines' deepq, which the companion code trains with, has it too) with gamma 1.0 "
+        "and an observation that does not tell how many steps are left. A non-terminal target sits about 1 below "
+        "Q, a terminal one at -1, and Huber clips each terminal sample's pull at 1 however far Q has fallen, so Q "
+        "falls by 1 - 2p per target update (p, the batch's terminal fraction, is about 0.02; measured: -0.96). "
+        "A squared loss lets Q settle near -1/p (-47 after 60 epochs), and the steps left in the observation stop "
+        "it at -25; HER's and DHER's relabelled terminal successes are what bound theirs. Bounding Q alone does "
+        "not make DQN learn within 600 episodes. Measurements: `benchmarks/README.md`, \"Why plain DQN's Q on "
+        "Dy-Snake leaves the returns' bounds\" (`benchmarks/snake_q_drift.py`).",
+        "**The epoch-end fix (protocol 2).** Until issue 19 every Dy-Snake epoch dropped its last step, a terminal "
+        "one, from the replay buffer (the train loop stopped from a callback that stable-baselines3 asks before "
+        "storing the step). Runs made before the fix were moved out of the reference results "
+        "(`benchmarks/results/snake-full-budget-dropped-epoch-end/`): what this section draws was made since.",
+        "**The geometry does not decide the ordering.** DQN, DQN+HER and DHER on the paper's 30 x 40 grid with "
+        "four actions and on the companion code's 20 x 20 grid with five (`--env geometry=companion`), 2 seeds, "
+        "1,000 episodes each, final success (last 10% of epochs) of seeds 0 / 1 on the paper's grid and on the "
+        "companion's: DQN 0.06 / 0.06 and 0.08 / 0.06 (a random "
+        "policy catches 0.056 and 0.157), DQN+HER 0.62 / 0.72 and 0.98 / 1.00, DHER 0.78 / 0.64 and 1.00 / 1.00. "
+        "On either grid plain DQN's Q falls below -50 and it stays at a random policy's level; the smaller grid "
+        "makes HER and DHER easier. Neither gives the paper's \"DQN better than DQN+HER\". Runs and table: "
+        "`benchmarks/results/snake-geometry-1000-episodes/` (`benchmarks/snake_geometry.py`).",
+    ),
+}
+
+
 def _format_hypothesis_test(r: TestResult) -> str:
     estimate, poi, seeds = _estimate_columns(r)
     return f"| {r.test.label} | {estimate} | {poi} | {seeds} | **{r.verdict}** |"
@@ -580,6 +613,8 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         else:
             data = figures[fid]
             out += [_schedule_line(data), "", *_figure_table(data), ""]
+        for paragraph in FIGURE_FINDINGS.get(fid, ()):
+            out += [paragraph, ""]
         if result is not None and (result.missing or result.notes):
             out += ["Missing or left out:", "", *[f"- {line}" for line in result.missing + result.notes], ""]
     out += ["## The claims, test by test", ""]
