@@ -523,7 +523,8 @@ FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
         "falls by 1 - 2p per target update (p, the batch's terminal fraction, is about 0.02; measured: -0.96). "
         "A squared loss lets Q settle near -1/p (-47 after 60 epochs), and the steps left in the observation stop "
         "it at -25; HER's and DHER's relabelled terminal successes are what bound theirs. Bounding Q alone does "
-        "not make DQN learn within 600 episodes. Measurements: `benchmarks/README.md`, \"Why plain DQN's Q on "
+        "not make DQN learn within 600 episodes; over 1,200 (one seed each) the squared loss reached a test "
+        "success of 0.27 in its last 10 epochs and Huber 0.05. Measurements: `benchmarks/README.md`, \"Why plain DQN's Q on "
         "Dy-Snake leaves the returns' bounds\" (`benchmarks/snake_q_drift.py`).",
         "**The epoch-end fix (protocol 2).** Until issue 19 every Dy-Snake epoch dropped its last step, a terminal "
         "one, from the replay buffer (the train loop stopped from a callback that stable-baselines3 asks before "
