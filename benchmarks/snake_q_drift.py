@@ -1,4 +1,4 @@
-"""Why plain DQN's Q on Dy-Snake leaves the returns' bounds: the update's own targets, recorded (issue 19).
+"""Why plain DQN's Q on Dy-Snake leaves the returns' bounds: the update's own targets, recorded.
 
     python benchmarks/snake_q_drift.py VARIANT [--epochs 30] [--seed 0]   # VARIANT: huber, mse, time
 

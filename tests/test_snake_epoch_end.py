@@ -4,7 +4,7 @@ An epoch of a task whose episodes end on success stops after a number of
 episodes. SB3 asks a callback's ``on_step`` before it stores the step, so
 stopping there dropped every epoch's last transition (a terminal one), its
 gradient step, and left an episode buffer's episode open across the next
-epoch's reset (issue 19).
+epoch's reset (fixed in 0.3.0).
 """
 
 from __future__ import annotations

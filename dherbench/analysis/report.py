@@ -512,7 +512,7 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
 # computed from the stored runs (their numbers change only when those benchmarks are measured again).
 FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
     "6": (
-        "**Why plain DQN fails here (issue 19).** Its Q leaves the returns' bounds: a step costs -1 and an episode "
+        "**Why plain DQN fails here.** Its Q leaves the returns' bounds: a step costs -1 and an episode "
         "lasts at most 50 steps, its time-limit end stored as terminal, so no return is below -50, yet plain DQN's "
         "mean Q falls about 1 per target update, past -50 within 30 epochs, while DQN+HER's and DHER's stay bounded. "
         "The update's targets are computed as intended (terminal flags at catches and time limits, next "
@@ -526,7 +526,7 @@ FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
         "not make DQN learn within 600 episodes; over 1,200 (one seed each) the squared loss reached a test "
         "success of 0.27 in its last 10 epochs and Huber 0.05. Measurements: `benchmarks/README.md`, \"Why plain DQN's Q on "
         "Dy-Snake leaves the returns' bounds\" (`benchmarks/snake_q_drift.py`).",
-        "**The epoch-end fix (protocol 2).** Until issue 19 every Dy-Snake epoch dropped its last step, a terminal "
+        "**The epoch-end fix (protocol 2).** Before 0.3.0 every Dy-Snake epoch dropped its last step, a terminal "
         "one, from the replay buffer (the train loop stopped from a callback that stable-baselines3 asks before "
         "storing the step). Runs made before the fix were moved out of the reference results "
         "(`benchmarks/results/snake-full-budget-dropped-epoch-end/`): what this section draws was made since.",

@@ -112,7 +112,7 @@ TASKS: dict[str, TaskSpec] = {
         TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", "ddpg", True,
                  max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER),
         # protocol 2: an epoch ends after its last episode's final (terminal) step is stored and
-        # trained on; protocol 1 dropped that step (CHANGELOG, issue 19)
+        # trained on; protocol 1 dropped that step (CHANGELOG, 0.3.0)
         TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", "dqn", False, None,
                  grid_env_kwargs=False, replay_defaults=_SNAKE_REPLAY, protocol=2,
                  named_settings={"geometry": SNAKE_PRESETS}),

@@ -179,7 +179,7 @@ CHANGED_WITHOUT_A_SETTING = (
 # something today's loop does not, whatever its settings. (task, protocol) -> what that protocol changed.
 PROTOCOL_CHANGES = {
     ("dy-snake", 2): "an epoch ends after its last episode's terminal step is stored and trained on "
-                     "(protocol 1 dropped that step; issue 19)",
+                     "(protocol 1, before 0.3.0, dropped that step)",
 }
 
 
