@@ -388,6 +388,19 @@ def test_a_variant_is_its_own_curve_and_runs_made_with_other_settings_stay_out(t
     assert any("2 run(s) at another schedule" in note and "vecnormalize" in note for note in data.notes)
 
 
+def test_a_figure_s_table_in_the_report_gives_each_variant_its_own_runs(tmp_path):
+    from dherbench.analysis.report import _figure_table
+
+    for seed in range(2):
+        write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.8), velocity=0.011)
+        write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.1), velocity=0.011,
+                  hyperparameters={"goal_view": "initial"})
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in _figure_table(figure_data(load(tmp_path), FIGURES["3a"]))}
+    assert "| 2 / 5 | 0.80 " in rows["DDPG+HER (live goal)"]
+    assert "| 2 / 5 | 0.10 " in rows["DDPG+HER (as published, goal at reset)"]
+    assert "| 0 / 5 | - " in rows["DDPG (as published, goal at reset)"]
+
+
 def test_the_published_variant_is_drawn_in_its_method_s_colour_with_another_line_style(tmp_path, monkeypatch):
     for seed in range(2):
         write_run(tmp_path, "dy-reaching", "her", seed, rising(0.8, 2.0, seed), velocity=0.011)

@@ -403,8 +403,8 @@ def _figure_table(data: FigureData) -> list[str]:
     lines = ["| method | seeds (complete / expected) | final success | final success IQM | AUC |",
              "|---|---|---|---|---|"]
     for m in data.methods:
-        finals = cell_scores(data, m.method, "final")
-        aucs = cell_scores(data, m.method, "auc")
+        finals = cell_scores(data, m.method, "final", m.variant)
+        aucs = cell_scores(data, m.method, "auc", m.variant)
         seeds = f"{sum(m.complete)} / {len(m.expected) if m.expected else '-'}"
         if m.in_progress:
             seeds += f" (+{m.in_progress} in progress)"
