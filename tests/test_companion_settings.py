@@ -350,8 +350,15 @@ BEFORE = {
     "env dy-reaching 0.011": "6325377285ede741", "env dy-reaching 0.001": "12cdbc5489f2a442",
     "env dy-circling 0.011": "bd7c74a4df5b9888", "env dy-circling 0.001": "7ba1f8aebcd8875a",
     "env dy-pushing 0.011": "807d7597e47935f5", "env dy-pushing 0.001": "3a119cd416f75129",
-    "train dy-reaching her": "f19d13e4acb4bcd2", "train dy-reaching dher": "1dbe0369c73025d0",
-    "train dy-circling plain": "ac2aa95c5d72f4ba", "train dy-pushing her": "caa04119dda077e1",
+}
+# training runs torch's float kernels, which differ by CPU type (same CPU, same bits; another CPU, other
+# bits), so each CPU type the suite runs on has the digests 94a65c1 gives there (benchmarks/old_train_digests.py
+# makes them): first the machine the test was written on, then an AMD EPYC (torch CPU capability AVX2)
+BEFORE_TRAIN = {
+    "train dy-reaching her": ("f19d13e4acb4bcd2", "ec15c561077e2f76"),
+    "train dy-reaching dher": ("1dbe0369c73025d0", "d7988d018e441747"),
+    "train dy-circling plain": ("ac2aa95c5d72f4ba", "3f4cd2d5afcb9083"),
+    "train dy-pushing her": ("caa04119dda077e1", "e140345c57b31711"),
 }
 
 
@@ -399,4 +406,7 @@ def test_old_task_settings_give_the_old_trajectories_bit_for_bit(task, velocity)
 @pytest.mark.parametrize("task, method", [("dy-reaching", "her"), ("dy-reaching", "dher"), ("dy-circling", "plain"),
                                           ("dy-pushing", "her")])
 def test_old_settings_train_bit_for_bit_as_before(task, method):
-    assert _train_digest(task, method, OLD_ENV[task], OLD_HP) == BEFORE[f"train {task} {method}"]
+    digest = _train_digest(task, method, OLD_ENV[task], OLD_HP)
+    assert digest in BEFORE_TRAIN[f"train {task} {method}"], (
+        f"{digest} is none of 94a65c1's digests; on a CPU type not yet recorded (torch CPU capability "
+        f"{th.backends.cpu.get_cpu_capability()}), add 94a65c1's there: benchmarks/old_train_digests.py")
