@@ -110,6 +110,7 @@ def test_config_json_holds_the_effective_configuration_and_provenance(tmp_path):
 
     assert provenance["dherbench_version"] == dherbench.__version__
     assert provenance["packages"]["stable-baselines3"] and provenance["packages"]["torch"]
+    assert provenance["cpu"]["model"] and provenance["cpu"]["torch_capability"]  # a run's bits depend on them
     assert "git_commit" in provenance and "git_dirty" in provenance
     assert provenance["classes"]["replay"] == "dherbench.baselines.dher.DHERReplayBuffer"
     # the stored request re-creates the run: same id from the folder's own file

@@ -1,6 +1,7 @@
 """Where and with what a run was computed: recorded in its config.json, never hashed into its id.
 
-Package versions, Python, platform, and the git commit of the dherbench
+Package versions, Python, platform, the CPU (its bits decide a run's bits:
+torch picks its float kernels by CPU type), and the git commit of the dherbench
 checkout (with whether its tree had uncommitted changes), so that a stored
 run says which code made it even where its configuration cannot.
 """
@@ -27,6 +28,20 @@ def installed_version(package: str) -> str | None:
         return None
 
 
+def cpu() -> dict:
+    """The CPU's model name (Linux's /proc/cpuinfo; the platform's processor name elsewhere) and the
+    kernels torch picked for it (e.g. AVX2, AVX512)."""
+    model = platform.processor() or None
+    try:
+        model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                      if line.startswith("model name")), model)
+    except OSError:
+        pass
+    import torch
+
+    return {"model": model, "torch_capability": torch.backends.cpu.get_cpu_capability()}
+
+
 @lru_cache(maxsize=1)
 def _git() -> dict:
     """The checkout's commit and dirtiness, or nulls when dherbench is not run from a git checkout."""
@@ -49,6 +64,7 @@ def provenance() -> dict:
         "packages": {p: installed_version(p) for p in PACKAGES},
         "python": sys.version.split()[0],
         "platform": platform.platform(),
+        "cpu": cpu(),
         "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         **_git(),
     }
