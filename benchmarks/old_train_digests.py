@@ -17,8 +17,14 @@ import torch
 from dherbench.experiment import train
 from dherbench.experiment.config import RunConfig
 
-def digest(task, method):
-    c = RunConfig(task, method, epochs=1, episodes_per_epoch=4, test_episodes=2)
+CASES = [("dy-reaching", "her"), ("dy-reaching", "dher"), ("dy-circling", "plain"), ("dy-pushing", "her")]
+
+
+def train_digest(task: str, method: str, env_kwargs: dict | None = None, hyper: dict | None = None) -> str:
+    """One short epoch's policy, metrics and normaliser, hashed (the test calls this too, with the old settings)."""
+    c = RunConfig(task, method, epochs=1, episodes_per_epoch=4, test_episodes=2,
+                  hyperparameters=tuple(sorted((hyper or {}).items())),
+                  env_kwargs=tuple(sorted((env_kwargs or {}).items())))
     run = train.build_run(c)
     train.begin_epoch(run, 0)
     row = train.train_epoch(run, 0)
@@ -28,9 +34,12 @@ def digest(task, method):
     for k in ("test_success_rate", "train_success_rate", "critic_loss", "actor_loss", "q_mean", "test_final_distance"):
         h.update(np.float64(row[k]).tobytes())
     for _, rms in sorted(run.train_env.obs_rms.items()):
-        h.update(rms.mean.tobytes()); h.update(rms.var.tobytes())
+        h.update(rms.mean.tobytes())
+        h.update(rms.var.tobytes())
     return h.hexdigest()[:16]
 
-print("torch CPU capability:", torch.backends.cpu.get_cpu_capability())
-for task, method in [("dy-reaching", "her"), ("dy-reaching", "dher"), ("dy-circling", "plain"), ("dy-pushing", "her")]:
-    print(f'"train {task} {method}": "{digest(task, method)}",', flush=True)
+
+if __name__ == "__main__":
+    print("torch CPU capability:", torch.backends.cpu.get_cpu_capability())
+    for task, method in CASES:
+        print(f'"train {task} {method}": "{train_digest(task, method)}",', flush=True)

@@ -381,20 +381,15 @@ def _env_digest(task, kwargs):
 
 
 def _train_digest(task, method, env_kwargs, hyper):
-    c = RunConfig(task, method, epochs=1, episodes_per_epoch=4, test_episodes=2,
-                  hyperparameters=tuple(sorted(hyper.items())), env_kwargs=tuple(sorted(env_kwargs.items())))
-    run = train.build_run(c)
-    train.begin_epoch(run, 0)
-    row = train.train_epoch(run, 0)
-    h = hashlib.sha256()
-    for v in run.model.policy.state_dict().values():
-        h.update(v.numpy().tobytes())
-    for k in ("test_success_rate", "train_success_rate", "critic_loss", "actor_loss", "q_mean", "test_final_distance"):
-        h.update(np.float64(row[k]).tobytes())
-    for _, rms in sorted(run.train_env.obs_rms.items()):
-        h.update(rms.mean.tobytes())
-        h.update(rms.var.tobytes())
-    return h.hexdigest()[:16]
+    """The digest benchmarks/old_train_digests.py takes of 94a65c1's code: one function, so both hash alike."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "old_train_digests.py"
+    spec = importlib.util.spec_from_file_location("old_train_digests", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.train_digest(task, method, env_kwargs, hyper)
 
 
 @pytest.mark.parametrize("task", FETCH)
