@@ -461,3 +461,26 @@ def test_the_report_names_the_last_commit_of_the_analysis_code_not_the_checkout_
     last = subprocess.run(["git", "log", "-1", "--format=%H", "--", *ANALYSIS_PATHS], cwd=root,
                           capture_output=True, text=True).stdout.strip()
     assert git_commit().split()[0] == last
+
+
+def test_the_report_names_the_cpu_types_its_runs_were_made_on(tmp_path):
+    """A run's bits are reproducible on its own CPU type only, so the report says which types made its runs."""
+    recorded = [write_run(tmp_path, "dy-reaching", "dher", seed, rising(0.9, 2, seed)) for seed in range(3)]
+    edits = {recorded[0]: {"model": "Other CPU", "torch_capability": "AVX512"}, recorded[1]: None}
+    for run_id, cpu in edits.items():
+        path = store.run_dir(tmp_path, run_id) / store.CONFIG
+        config = json.loads(path.read_text())
+        if cpu is None:
+            del config["provenance"]["cpu"]  # as runs written before 0.3.0
+        else:
+            config["provenance"]["cpu"] = cpu
+        path.write_text(json.dumps(config))
+    from dherbench.analysis.report import cpu_types
+    from dherbench.experiment.provenance import cpu
+
+    here = cpu()
+    here_name = f"{here['model']}, torch kernels {here['torch_capability']}"
+    assert sorted(cpu_types(load(tmp_path))) == sorted([
+        ("Other CPU, torch kernels AVX512", 1), ("not recorded (written before 0.3.0)", 1), (here_name, 1)])
+    text = write_report(tmp_path).path.read_text()
+    assert "The runs' CPU types" in text and "Other CPU, torch kernels AVX512: 1 run;" in text

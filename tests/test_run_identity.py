@@ -108,13 +108,25 @@ def test_config_json_holds_the_effective_configuration_and_provenance(tmp_path):
     provenance = saved["provenance"]
     import dherbench
 
-    assert provenance["dherbench_version"] == dherbench.__version__
+    assert provenance["dherbench_version"] == provenance["packages"]["dherbench"] == dherbench.__version__
     assert provenance["packages"]["stable-baselines3"] and provenance["packages"]["torch"]
     assert provenance["cpu"]["model"] and provenance["cpu"]["torch_capability"]  # a run's bits depend on them
     assert "git_commit" in provenance and "git_dirty" in provenance
     assert provenance["classes"]["replay"] == "dherbench.baselines.dher.DHERReplayBuffer"
     # the stored request re-creates the run: same id from the folder's own file
     assert RunConfig.from_dict(saved).run_id == config.run_id
+
+
+def test_provenance_names_the_dherbench_code_that_runs_not_the_installed_metadata(monkeypatch):
+    """A checkout on PYTHONPATH can run beside another install of dherbench: the runs of one grid recorded
+    "dherbench": "0.3.0" (the install) while 0.2.0's code trained them."""
+    import dherbench
+    from dherbench.experiment import provenance
+
+    monkeypatch.setattr(provenance, "installed_version", lambda name: "0.0.1-installed")
+    recorded = provenance.provenance()
+    assert recorded["packages"]["dherbench"] == recorded["dherbench_version"] == dherbench.__version__
+    assert recorded["packages"]["torch"] == "0.0.1-installed"  # the others still come from the metadata
 
 
 @pytest.mark.parametrize("task", list(TASKS))

@@ -376,6 +376,21 @@ def versions() -> dict[str, str]:
     return found
 
 
+def cpu_types(frame: pd.DataFrame) -> list[tuple[str, int]]:
+    """(CPU type, number of runs) over the stored runs, most runs first: a run's bits are reproducible on its own
+    CPU type only (torch picks its float kernels by CPU). Runs written before provenance named the CPU (0.3.0)
+    count as "not recorded"."""
+    if frame.empty:
+        return []
+    counts: dict[str, int] = {}
+    for config in frame.drop_duplicates("run_id")["config"]:
+        cpu = (config.get("provenance") or {}).get("cpu") or {}
+        name = (f"{cpu.get('model') or 'unknown model'}, torch kernels {cpu.get('torch_capability') or 'unknown'}"
+                if cpu else "not recorded (written before 0.3.0)")
+        counts[name] = counts.get(name, 0) + 1
+    return sorted(counts.items(), key=lambda item: (-item[1], item[0]))
+
+
 ANALYSIS_PATHS = ("dherbench/analysis", "dherbench/sweeps", "dherbench/baselines/methods.py",
                   "dherbench/environments/registry.py")  # the code a report is a function of (besides the runs)
 
@@ -561,6 +576,10 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "| package | version |", "|---|---|",
         *[f"| {k} | {v} |" for k, v in versions().items()],
         "",
+        "The runs' CPU types (the same run gives the same bits on the same CPU type; another type gives other bits "
+        "from the same distribution): " + ("; ".join(f"{name}: {n} run{'s' * (n != 1)}" for name, n in
+                                                  cpu_types(frame)) or "no runs") + ".",
+        "",
         "## How the numbers are made",
         "",
         f"- **Final success**: per run, the mean test success rate over the last {FINAL_FRACTION:.0%} of its epochs "
@@ -643,4 +662,4 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
 
 
 __all__ = ["CLAIMS", "HYPOTHESIS", "Claim", "ClaimResult", "Test", "TestResult", "evaluate_claims", "write_report",
-           "versions", "git_commit", "hypothesis_finding"]
+           "versions", "git_commit", "hypothesis_finding", "cpu_types"]

@@ -59,9 +59,13 @@ def _git() -> dict:
 def provenance() -> dict:
     from .. import __version__
 
+    packages = {p: installed_version(p) for p in PACKAGES}
+    # The code that runs, not the installed distribution's metadata: the two differ when a checkout on
+    # PYTHONPATH runs beside another install (runs of 4cd9712, 0.2.0 code, recorded "dherbench": "0.3.0").
+    packages["dherbench"] = __version__
     return {
         "dherbench_version": __version__,
-        "packages": {p: installed_version(p) for p in PACKAGES},
+        "packages": packages,
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "cpu": cpu(),
