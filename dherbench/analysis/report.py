@@ -526,6 +526,15 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
 # What a figure's section states beside its data: findings measured by the benchmarks named in them, not
 # computed from the stored runs (their numbers change only when those benchmarks are measured again).
 FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
+    "3b": (
+        "**Why Dy-Circling is easy here.** The companion code advances the goal's angle by v radians per step "
+        "(`speed_unit=angle`, the default: the paper gives only v = 0.011), which on the 0.1 m circle is 1.1 mm per "
+        "step, a ninth of the 10 mm tolerance. A policy that only follows where the goal is stays within the "
+        "tolerance, so the task is close to reaching a still goal, and seeing the goal late costs little. On "
+        "Dy-Reaching the goal moves 11 mm per step, more than the tolerance, and a follower always lags outside "
+        "it. Read as a speed, the paper's v = 0.011 is `--env speed_unit=arc` (11 mm of arc per step), which this "
+        "figure's grid does not run.",
+    ),
     "6": (
         "**Why plain DQN fails here.** Its Q leaves the returns' bounds: a step costs -1 and an episode "
         "lasts at most 50 steps, its time-limit end stored as terminal, so no return is below -50, yet plain DQN's "
