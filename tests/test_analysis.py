@@ -22,11 +22,12 @@ EPOCHS = 10
 
 
 def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None,
-              test_episodes=None, hyperparameters=()):
+              test_episodes=None, hyperparameters=(), env_kwargs=()):
     """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve``."""
     config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
                        episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
-                       hyperparameters=tuple(sorted(dict(hyperparameters).items()))).resolved()
+                       hyperparameters=tuple(sorted(dict(hyperparameters).items())),
+                       env_kwargs=tuple(sorted(dict(env_kwargs).items()))).resolved()
     folder = store.run_dir(root, config.run_id)
     store.write_json(folder / store.CONFIG, stored_config(config.resolved(), config.resolved().effective()))
     rows = [{
@@ -484,3 +485,36 @@ def test_the_report_names_the_cpu_types_its_runs_were_made_on(tmp_path):
         ("Other CPU, torch kernels AVX512", 1), ("not recorded (written before 0.3.0)", 1), (here_name, 1)])
     text = write_report(tmp_path).path.read_text()
     assert "The runs' CPU types" in text and "Other CPU, torch kernels AVX512: 1 run;" in text
+
+
+def test_a_variant_named_by_a_task_s_named_setting_finds_its_runs(tmp_path):
+    """A run stores a named setting expanded (geometry=companion: width, height, n_actions), so a grid that
+    names the setting must be read the same way, and one that restates a default (geometry=paper) is the
+    grid's own cell."""
+    import dataclasses
+
+    grid = tmp_path / "snakes.toml"
+    grid.write_text('''tasks = ["dy-snake"]
+methods = ["plain", "her"]
+seeds = 2
+[schedule]
+epochs = 10
+episodes_per_epoch = 20
+test_episodes = 10
+[variants.small]
+label = "companion grid"
+methods = ["her"]
+env_kwargs = { geometry = "companion" }
+''')
+    results = tmp_path / "results"
+    for seed in range(2):
+        for method, geometry, level in (("plain", "paper", 0.1), ("her", "paper", 0.6), ("her", "companion", 0.9)):
+            write_run(results, "dy-snake", method, seed, np.full(EPOCHS, level), episodes_per_epoch=20,
+                      test_episodes=10, env_kwargs={"geometry": geometry})
+    spec = dataclasses.replace(FIGURES["6"], grid=str(grid), methods=("plain", "her"))
+    data = figure_data(load(results), spec)
+    assert data.cell("plain").seeds == [0, 1] and data.cell("her").seeds == [0, 1]
+    assert data.cell("her", "small").seeds == [0, 1] and data.cell("her", "small").legend.endswith("(companion grid)")
+    assert np.nanmean(data.cell("her", "small").matrix) == pytest.approx(0.9)
+    assert np.nanmean(data.cell("her").matrix) == pytest.approx(0.6)
+    assert not any("another schedule" in note for note in data.notes)

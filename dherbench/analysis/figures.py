@@ -27,6 +27,7 @@ import pandas as pd
 
 from ..baselines.methods import METHODS
 from ..environments import get_task
+from ..experiment.config import stored_env_kwargs
 from . import stats
 from .load import Selection, curves, default_velocity, load, same_velocity, select
 
@@ -153,7 +154,8 @@ def grid_request(grid, task: str) -> dict | None:
     if grid is None:
         return None
     applies = get_task(task).grid_env_kwargs
-    return {"hyperparameters": dict(grid.hyperparameters), "env_kwargs": dict(grid.env_kwargs) if applies else {}}
+    return {"hyperparameters": dict(grid.hyperparameters),
+            "env_kwargs": stored_env_kwargs(task, grid.env_kwargs) if applies else {}}
 
 
 def figure_cells(spec: FigureSpec, grid) -> list[tuple[str, object]]:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -226,7 +226,7 @@ def select(frame: pd.DataFrame, task: str, velocity: float | None, methods, vari
     """
     if frame.empty:
         return Selection(frame.iloc[0:0], None)
-    variants = variants or {}
+    variants = {method: _as_stored(task, vs) for method, vs in (variants or {}).items()}
     velocity = default_velocity(task) if velocity is None else velocity
     mask = (frame["task"] == task) & frame["method"].isin(list(methods))
     mask &= frame["velocity"].map(lambda v: same_velocity(v, velocity))
@@ -257,6 +257,15 @@ def select(frame: pd.DataFrame, task: str, velocity: float | None, methods, vari
     ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)}"
                f"{'' if reference else ', smoke'})" for _, reference, _, _, key in scores if key != chosen]
     return Selection(rows[rows["schedule"] == chosen], chosen, ignored)
+
+
+def _as_stored(task: str, variants) -> tuple:
+    """A grid's variants with their task parameters as ``task``'s runs store them (``stored_env_kwargs``); one
+    left with no setting of its own is the grid's own cell (its runs have the cell's ids) and is dropped."""
+    from ..experiment.config import stored_env_kwargs
+
+    stored = (replace(v, env_kwargs=stored_env_kwargs(task, v.env_kwargs)) for v in variants)
+    return tuple(v for v in stored if v.hyperparameters or v.env_kwargs)
 
 
 def _requested(key: str, request: dict | None) -> bool:

@@ -94,7 +94,7 @@ class RunConfig:
         )
         base = resolved.effective()  # with no overrides: what each override is compared with
         kept_hyper = {k: v for k, v in hyperparameters.items() if not _restates(base, k, v)}
-        kept_env = {k: v for k, v in env_kwargs.items() if canonical(v) != canonical(parameters[k])}
+        kept_env = stored_env_kwargs(spec.name, env_kwargs)
         return replace(resolved, hyperparameters=tuple(sorted(kept_hyper.items())),
                        env_kwargs=tuple(sorted(kept_env.items())))
 
@@ -228,6 +228,16 @@ class StoredRun:
 def config_hash(effective: dict) -> str:
     text = json.dumps(canonical(effective), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def stored_env_kwargs(task: str, env_kwargs: dict) -> dict:
+    """Task parameters as a resolved run's request (and so its config.json) holds them: named settings expanded
+    (geometry="companion": width, height, n_actions), values that restate the task's default dropped. Analysis
+    reads a grid's settings through it to find the runs they made."""
+    spec = get_task(task)
+    parameters = spec.parameters()
+    return {k: v for k, v in spec.expand(dict(env_kwargs)).items()
+            if k not in parameters or canonical(v) != canonical(parameters[k])}
 
 
 def canonical(value):
