@@ -518,3 +518,33 @@ env_kwargs = { geometry = "companion" }
     assert np.nanmean(data.cell("her", "small").matrix) == pytest.approx(0.9)
     assert np.nanmean(data.cell("her").matrix) == pytest.approx(0.6)
     assert not any("another schedule" in note for note in data.notes)
+
+
+@pytest.mark.parametrize("plain_live, expected", [
+    (0.0, "**For DDPG+HER, not for DDPG.**"),  # seed 0's pattern: DDPG fails either way, DDPG+HER only blind
+    (0.6, "**Mostly.** Reading the goal at reset costs both baselines final success, and DHER beats them as "
+          "published; like for like DHER beats DDPG but not DDPG+HER"),
+    (1.0, "**Yes.**"),
+])
+def test_the_goal_view_finding_speaks_for_each_baseline(tmp_path, plain_live, expected):
+    """The hypothesis tests pool Figures 3a-3c: where the goal view costs one baseline and not the other, the
+    finding says so instead of "not shown"."""
+    from dherbench.analysis.report import HYPOTHESIS, evaluate_test, hypothesis_finding
+
+    levels = {("plain", None): plain_live, ("plain", "initial"): 0.0, ("her", None): 1.0, ("her", "initial"): 0.05,
+              ("dher", None): 1.0}
+    for task in ("dy-reaching", "dy-circling", "dy-pushing"):
+        for (method, view), level in levels.items():
+            for seed in range(2):
+                write_run(tmp_path, task, method, seed, np.full(EPOCHS, level), velocity=0.011,
+                          hyperparameters={"goal_view": view} if view else {})
+    frame = load(tmp_path)
+    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", "3b", "3c")}
+    finding = hypothesis_finding([evaluate_test(t, figures) for t in HYPOTHESIS])
+    assert finding.startswith(expected)
+    assert "DDPG+HER: reading the goal at reset costs it final success; DHER beats it as published and is not " \
+           "shown to beat it with the live goal." in finding  # 1.0 against 1.0: the interval touches 0
+    costs_plain = "costs it" if plain_live else "is not shown to cost it"
+    beats_plain = "is not shown to beat it" if plain_live == 1.0 else "beats it"
+    assert f"DDPG: reading the goal at reset {costs_plain} final success; DHER beats it as published and " \
+           f"{beats_plain} with the live goal." in finding

@@ -332,33 +332,53 @@ HYPOTHESIS: tuple[Test, ...] = tuple(
     for b in GOAL_VIEW_BASELINES)
 
 
+_COSTS = {"supported": "costs it final success", "contradicted": "does not cost it final success",
+          "inconclusive": "is not shown to cost it final success"}
+_BEATS = {"supported": "beats it", "contradicted": "does not beat it", "inconclusive": "is not shown to beat it"}
+
+
 def hypothesis_finding(results: list[TestResult]) -> str:
-    """What the hypothesis tests say, in words; "no" when the data say no."""
+    """What the hypothesis tests say, in words, for both baselines together and for each; "no" when the data say
+    no. The tests pool Figures 3a-3c, so a baseline's answer can differ from the other's."""
     by = {r.test.label: r.verdict for r in results}
-    hurt = [by[t.label] for t in HYPOTHESIS[0:2]]
-    beats_published = [by[t.label] for t in HYPOTHESIS[2:4]]
-    beats_live = [by[t.label] for t in HYPOTHESIS[4:6]]
+    n = len(GOAL_VIEW_BASELINES)
+    hurt, beats_published, beats_live = (
+        {b: by[t.label] for b, t in zip(GOAL_VIEW_BASELINES, HYPOTHESIS[k * n:(k + 1) * n])} for k in range(3))
     if any(v == "no data" for v in by.values()):
         missing = _group_missing([m for r in results for m in r.missing])
         return (f"**Not decided yet**: the cells it needs lack complete runs ({missing}). "
                 "`dherbench run goalview --dry-run` says what is left.")
-    if all(v == "supported" for v in hurt) and all(v == "supported" for v in beats_published):
-        if all(v == "supported" for v in beats_live):
-            return ("**Partly.** Reading the goal at reset costs both baselines final success, and DHER beats the "
-                    "baselines as published, but DHER also beats them like for like: the goal view widens the "
-                    "paper's gap without making all of it.")
-        return ("**Yes.** Reading the goal at reset costs both baselines final success, and DHER beats them as "
-                "published but not like for like: the gap in the paper's Figure 3 is what the goal view makes, not "
-                "what DHER's replay adds.")
-    if all(v == "contradicted" for v in hurt):
-        return ("**No.** The baselines do no better with the live goal than as published: the goal view does not "
-                "explain the paper's Figure 3.")
-    if all(v == "supported" for v in hurt):
-        return ("**The goal view matters, DHER's edge over the blind baselines is not shown.** Both baselines lose "
-                "final success when they read the goal at reset, but DHER's advantage over them as published is not "
-                "established at these seeds.")
-    return ("**Not shown.** The intervals do not establish that reading the goal at reset costs the baselines final "
-            "success (see the tests); with more seeds the answer may change.")
+    each = " ".join(f"{_d(b)}: reading the goal at reset {_COSTS[hurt[b]]}; DHER {_BEATS[beats_published[b]]} as "
+                    f"published and {_BEATS[beats_live[b]]} with the live goal." for b in GOAL_VIEW_BASELINES)
+    if all(v == "supported" for v in (*hurt.values(), *beats_published.values())):
+        beaten = [_d(b) for b in GOAL_VIEW_BASELINES if beats_live[b] == "supported"]
+        level = [_d(b) for b in GOAL_VIEW_BASELINES if beats_live[b] != "supported"]
+        if not level:
+            headline = ("**Partly.** Reading the goal at reset costs both baselines final success, and DHER beats the "
+                        "baselines as published, but DHER also beats them like for like: the goal view widens the "
+                        "paper's gap without making all of it.")
+        elif not beaten:
+            headline = ("**Yes.** Reading the goal at reset costs both baselines final success, and DHER beats them as "
+                        "published but not like for like: the gap in the paper's Figure 3 is what the goal view makes, "
+                        "not what DHER's replay adds.")
+        else:
+            headline = (f"**Mostly.** Reading the goal at reset costs both baselines final success, and DHER beats "
+                        f"them as published; like for like DHER beats {' and '.join(beaten)} but not "
+                        f"{' and '.join(level)}: against {' and '.join(level)} the paper's gap is what the goal view "
+                        "makes.")
+    elif all(v == "contradicted" for v in hurt.values()):
+        headline = ("**No.** The baselines do no better with the live goal than as published: the goal view does not "
+                    "explain the paper's Figure 3.")
+    elif any(v == "supported" for v in hurt.values()):
+        costly = [_d(b) for b in GOAL_VIEW_BASELINES if hurt[b] == "supported"]
+        others = [_d(b) for b in GOAL_VIEW_BASELINES if hurt[b] != "supported"]
+        headline = (f"**For {' and '.join(costly)}, not for {' and '.join(others)}.** Reading the goal at reset "
+                    f"costs {' and '.join(costly)} final success, pooled over the three tasks; for "
+                    f"{' and '.join(others)} the intervals do not show it.")
+    else:
+        headline = ("**Not shown.** The intervals do not establish that reading the goal at reset costs the baselines "
+                    "final success; with more seeds the answer may change.")
+    return f"{headline} {each} The table above gives each task."
 
 
 def versions() -> dict[str, str]:
