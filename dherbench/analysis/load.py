@@ -34,6 +34,7 @@ import pandas as pd
 
 from ..environments import get_task
 from ..experiment import store
+from ..experiment.config import stored_env_kwargs
 
 REQUIRED = ("task", "method", "velocity", "seed", "epoch", "test_success_rate")
 CONFIG_COLUMNS = ("run_id", "algo", "epochs_planned", "episodes_per_epoch", "test_episodes", "hyperparameters",
@@ -262,8 +263,6 @@ def select(frame: pd.DataFrame, task: str, velocity: float | None, methods, vari
 def _as_stored(task: str, variants) -> tuple:
     """A grid's variants with their task parameters as ``task``'s runs store them (``stored_env_kwargs``); one
     left with no setting of its own is the grid's own cell (its runs have the cell's ids) and is dropped."""
-    from ..experiment.config import stored_env_kwargs
-
     stored = (replace(v, env_kwargs=stored_env_kwargs(task, v.env_kwargs)) for v in variants)
     return tuple(v for v in stored if v.hyperparameters or v.env_kwargs)
 
