@@ -31,7 +31,6 @@ the analysis code or the grids, not the checkout's head).
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
 import subprocess
 from dataclasses import dataclass, field
@@ -41,6 +40,7 @@ import numpy as np
 import pandas as pd
 
 from ..experiment import store
+from ..experiment.provenance import package_version
 from ..baselines.methods import METHODS
 from . import stats
 from .figures import FIGURES, FINAL_FRACTION, FigureData, figure_data, make_figures
@@ -382,18 +382,7 @@ def hypothesis_finding(results: list[TestResult]) -> str:
 
 
 def versions() -> dict[str, str]:
-    found = {}
-    for name in PACKAGES:
-        if name == "dherbench":  # the code that runs, also from a checkout on PYTHONPATH
-            from .. import __version__
-
-            found[name] = __version__
-            continue
-        try:
-            found[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            found[name] = "not installed"
-    return found
+    return {name: package_version(name) or "not installed" for name in PACKAGES}
 
 
 def cpu_types(frame: pd.DataFrame) -> list[tuple[str, int]]:

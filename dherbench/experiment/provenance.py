@@ -28,6 +28,16 @@ def installed_version(package: str) -> str | None:
         return None
 
 
+def package_version(package: str) -> str | None:
+    """``installed_version``, but for dherbench the code that runs: the two differ when a checkout on PYTHONPATH
+    runs beside another install (runs of 4cd9712, 0.2.0 code, recorded "dherbench": "0.3.0")."""
+    if package == "dherbench":
+        from .. import __version__
+
+        return __version__
+    return installed_version(package)
+
+
 def cpu() -> dict:
     """The CPU's model name (Linux's /proc/cpuinfo; the platform's processor name elsewhere) and the
     kernels torch picked for it (e.g. AVX2, AVX512)."""
@@ -59,13 +69,9 @@ def _git() -> dict:
 def provenance() -> dict:
     from .. import __version__
 
-    packages = {p: installed_version(p) for p in PACKAGES}
-    # The code that runs, not the installed distribution's metadata: the two differ when a checkout on
-    # PYTHONPATH runs beside another install (runs of 4cd9712, 0.2.0 code, recorded "dherbench": "0.3.0").
-    packages["dherbench"] = __version__
     return {
         "dherbench_version": __version__,
-        "packages": packages,
+        "packages": {p: package_version(p) for p in PACKAGES},
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "cpu": cpu(),
