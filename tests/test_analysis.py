@@ -548,3 +548,19 @@ def test_the_goal_view_finding_speaks_for_each_baseline(tmp_path, plain_live, ex
     beats_plain = "is not shown to beat it" if plain_live == 1.0 else "beats it"
     assert f"DDPG: reading the goal at reset {costs_plain} final success; DHER beats it as published and " \
            f"{beats_plain} with the live goal." in finding
+
+
+def test_an_undecided_claim_says_how_its_tests_with_data_came_out(tmp_path):
+    """Claim 1 waits on the dense cells a later grid runs; until then its headline still says what the runs
+    so far show, not only what is missing."""
+    for seed in range(2):
+        write_run(tmp_path, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed, noise=0.0), velocity=0.011)
+        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.6, 6.0, seed, noise=0.0), velocity=0.011)
+    frame = load(tmp_path)
+    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", "3b", "3c", "4", "5", "6", "7")}
+    claim4 = {c.claim.number: c for c in evaluate_claims(figures)}[4]
+    assert [t.verdict for t in claim4.tests] == ["supported", "no data"]
+    assert claim4.headline == ("inconclusive (no data: fewer than 2 complete seeds in fig 3b (DHER); "
+                               "tests with data: 1 of 2, 1 supported)")
+    claim3 = {c.claim.number: c for c in evaluate_claims(figures)}[3]  # no test has data: only what is missing
+    assert claim3.headline.endswith("DDPG (dense-2)))") and "tests with data" not in claim3.headline

@@ -15,7 +15,7 @@ within a margin). A test is *supported* when the whole CI lies inside that
 region, *contradicted* when the whole CI lies outside it, *inconclusive*
 otherwise; it has no data when a cell it needs has fewer than 2 complete seeds.
 A claim is contradicted if any test is, supported if every test is, and
-inconclusive otherwise ("no data: ..." when tests lack data).
+inconclusive otherwise ("no data: ..." when tests lack data, with how the tests that have data came out).
 
 Claims about Figure 3 get two verdicts: *like for like* (every method sees the
 live goal: the grid's own cells) and *as published* (the paper's baselines
@@ -206,10 +206,16 @@ class ClaimResult:
 
 
 def _headline(verdict: str, tests: list[TestResult]) -> str:
+    """The verdict, and for an undecided claim what is missing and how the tests that have data came out (so a
+    claim waiting on cells a later grid runs still says what the runs so far show)."""
     if verdict == "inconclusive":
         missing = [m for t in tests for m in t.missing]
         if missing:
-            return f"inconclusive (no data: {_group_missing(missing)})"
+            decided = [t.verdict for t in tests if t.verdict != "no data"]
+            tally = ", ".join(f"{decided.count(v)} {v}" for v in ("supported", "contradicted", "inconclusive")
+                              if v in decided)
+            so_far = f"; tests with data: {len(decided)} of {len(tests)}, {tally}" if decided else ""
+            return f"inconclusive (no data: {_group_missing(missing)}{so_far})"
     return verdict
 
 
@@ -617,7 +623,8 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "> 0, a value below or above a threshold, a difference within a margin). *Supported*: the whole 95% CI lies "
         "inside the region; *contradicted*: the whole CI lies outside it; *inconclusive*: the CI straddles its "
         "border. A claim is contradicted if any of its tests is, supported if all are, inconclusive otherwise "
-        "(\"no data\" when a cell it needs lacks complete seeds). Thresholds for the paper's words: \"works well\" / "
+        "(\"no data\" when a cell it needs lacks complete seeds, followed by how the tests that have data came "
+        "out). Thresholds for the paper's words: \"works well\" / "
         f"\"a good result\" = success >= {WORKS}; \"fails\" = below {WORKS}; \"stays at 0\" = mean success over "
         f"training < {ZERO}; \"close\" / \"no benefit\" = a difference within {CLOSE}.",
         "- **Read verdicts with their seeds and schedule.** A percentile bootstrap over 2 or 3 seeds gives "
