@@ -138,6 +138,15 @@ def test_sb3_replay_reads_the_task_facts_from_the_env():
         "distance_threshold"] == 0.01
 
 
+def test_the_report_names_every_package_a_run_records():
+    """REPORT.md's package table starts from provenance's list, so a package a run records is never left out."""
+    from dherbench.analysis import report
+    from dherbench.experiment import provenance
+
+    assert list(report.versions())[:len(provenance.PACKAGES)] == list(provenance.PACKAGES)
+    assert {"scipy", "pandas", "matplotlib"} <= set(report.versions())
+
+
 def test_report_provenance_of_an_installed_package(tmp_path, monkeypatch):
     """An installed dherbench inside some git repository reports no commit of that repository."""
     from dherbench.analysis import report

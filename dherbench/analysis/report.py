@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..experiment import store
+from ..experiment import provenance, store
 from ..experiment.provenance import package_version
 from ..baselines.methods import METHODS
 from . import stats
@@ -51,7 +51,8 @@ WORKS = 0.5  # "works well" / "a good result": mean success >= 0.5; "fails", "do
 ZERO = 0.05  # "stays at 0": mean success over training below 0.05 (1 test episode in 20)
 CLOSE = 0.1  # "close", "approaches", "no benefit": a difference within 0.1
 MIN_SEEDS = 2
-PACKAGES = ("dherbench", "torch", "stable-baselines3", "gymnasium", "gymnasium-robotics", "mujoco", "numpy")
+# The report names the packages that made the runs (provenance's list) and those that made the report itself.
+PACKAGES = (*provenance.PACKAGES, "pandas", "pyarrow", "matplotlib")
 METRIC_NAMES = {"final": "final success", "auc": "AUC", "early": "early AUC (first 20% of training)"}
 
 
