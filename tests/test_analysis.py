@@ -196,11 +196,14 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
         write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.6, 3.0, seed), velocity=0.011)
     write_run(tmp_path, "dy-pushing", "her", 0, [0.0, 0.1, 0.0], velocity=0.011)  # in progress: 3 of 10 epochs
     write_run(tmp_path, "dy-pushing", "plain", 0, [0.0] * 2, velocity=0.011, epochs=2)  # another schedule
+    for seed in range(4):
+        write_run(tmp_path, "dy-pushing", "dense2", seed, rising(0.2, 3.0, seed), velocity=0.011)
     [figure] = make_figures(tmp_path, ["3c"])
     assert figure.partial and not figure.empty and _variance(figure.path) > 10
     assert "DHER: 2 of 5 seeds missing (seeds 3-4)" in figure.missing
     assert "DDPG+HER (live goal): 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
     assert "DDPG (dense): 5 of 5 seeds missing" in figure.missing
+    assert "DDPG (dense-2): 1 of 5 seeds missing (seed 4)" in figure.missing
     assert any("another schedule" in note for note in figure.notes)
     result = CliRunner().invoke(app, ["plot", "3c", "--results", str(tmp_path)])
     assert result.exit_code == 0 and "partial" in result.output and "seeds missing" in result.output
