@@ -1,11 +1,19 @@
 """How close `dherbench run GRID --dry-run` comes to what runs then cost, in CPU time.
 
 For every complete stored run that recorded its CPU time on every epoch, the
-plan's estimate is made from the *other* stored runs (leave one out: the
-speed the run would have been planned at before it ran) and compared with the
-CPU seconds the run took. The issue's target: within 25%.
+plan's estimate is compared with the CPU seconds the run took. The issue's
+target: within 25%. Two ways to make the plan:
 
-    python benchmarks/plan_accuracy.py [--results results]
+- default, leave one out: each run planned from the *other* stored runs. The
+  per-run ratios are the test: summed over runs of one cell, leave-one-out
+  means add up to the cell's total by construction, so the total's ratio is
+  close to 1.00 whatever the plan's quality.
+- ``--before T`` (an ISO time, e.g. 2026-12-18T11:13): what `--dry-run` said at
+  time T. The runs started at or after T (``provenance.written_at``) are
+  planned from the complete runs started before it only, so the total is a
+  real out-of-sample check.
+
+    python benchmarks/plan_accuracy.py [--results results] [--before T]
 """
 
 from __future__ import annotations
@@ -19,48 +27,81 @@ import pyarrow.parquet as pq
 from dherbench.experiment import plan, store
 from dherbench.experiment.config import RunConfig
 
+Run = tuple[str, RunConfig, float, float, str]
 
-def stored(results: Path) -> list[tuple[str, RunConfig, float, float]]:
-    """(run id, request, CPU seconds, training episodes) of each complete run whose every epoch has cpu_s."""
+
+def stored(results: Path) -> list[Run]:
+    """(run id, request, CPU seconds, training episodes, start time) of each complete run whose every epoch
+    has cpu_s."""
     out = []
     for folder in store.run_folders(results):
         metrics, config = folder / store.METRICS, folder / store.CONFIG
         if not (metrics.exists() and config.exists()) or (folder / store.CHECKPOINT).exists():
             continue
         table = pq.read_table(metrics)
-        request = RunConfig.from_dict(store.read_json(config))
+        stored_config = store.read_json(config)
+        request = RunConfig.from_dict(stored_config)
         cpu = table.column("cpu_s").to_pylist() if "cpu_s" in table.column_names else [None]
         if table.num_rows < (request.epochs or 0) or any(v is None for v in cpu):
             continue
-        out.append((folder.name, request, float(sum(cpu)), float(request.epochs * request.episodes_per_epoch)))
+        started = str(stored_config.get("provenance", {}).get("written_at", ""))
+        out.append((folder.name, request, float(sum(cpu)), float(request.epochs * request.episodes_per_epoch),
+                    started))
     return out
+
+
+def _totals(runs: list[Run]) -> dict[tuple, list[float]]:
+    """[CPU seconds, episodes] summed per speed key."""
+    totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
+    for _, config, cpu, episodes, _ in runs:
+        for key in plan.speed_keys(config.task, config.algo, config.method):
+            totals[key][0] += cpu
+            totals[key][1] += episodes
+    return totals
+
+
+def _speed(totals: dict[tuple, list[float]], config: RunConfig, cpu: float = 0.0, episodes: float = 0.0
+           ) -> dict[tuple, float]:
+    """Seconds per episode per speed key, with one run's own (cpu, episodes) taken out."""
+    speed = {}
+    for key in plan.speed_keys(config.task, config.algo, config.method):
+        s, n = totals[key][0] - cpu, totals[key][1] - episodes
+        if n > 0:
+            speed[key] = s / n
+    return speed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, default=Path("results"))
-    runs = stored(parser.parse_args().results)
-    totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
-    for _, config, cpu, episodes in runs:
-        for key in plan.speed_keys(config.task, config.algo, config.method):
-            totals[key][0] += cpu
-            totals[key][1] += episodes
-    print("| run | task | method | CPU min taken | CPU min planned (others) | planned / taken |")
+    parser.add_argument("--before", help="plan the runs started at or after this ISO time from those started "
+                                         "before it (what --dry-run said then); default: leave one out")
+    args = parser.parse_args()
+    runs = stored(args.results)
+    if args.before:
+        basis = [r for r in runs if r[4] and r[4] < args.before]
+        runs = [r for r in runs if not r[4] or r[4] >= args.before]
+        print(f"Runs started at or after {args.before}, planned from the {len(basis)} complete runs started "
+              "before it.\n")
+    else:
+        basis = runs
+    totals = _totals(basis)
+    print("| run | task | method | CPU min taken | CPU min planned | planned / taken |")
     print("|---|---|---|---:|---:|---:|")
     planned_sum = taken_sum = 0.0
-    for run_id, config, cpu, episodes in runs:
-        speed = {}
-        for key in plan.speed_keys(config.task, config.algo, config.method):
-            s, n = totals[key][0] - cpu, totals[key][1] - episodes
-            if n > 0:
-                speed[key] = s / n
+    ratios = []
+    for run_id, config, cpu, episodes, _ in runs:
+        speed = _speed(totals, config) if args.before else _speed(totals, config, cpu, episodes)
         planned = episodes * plan.seconds_per_episode(speed, config)
         planned_sum, taken_sum = planned_sum + planned, taken_sum + cpu
+        ratios.append(planned / cpu)
         print(f"| {run_id} | {config.task} | {config.method} | "
               f"{cpu / 60:.1f} | {planned / 60:.1f} | {planned / cpu:.2f} |")
     if runs:
+        within = sum(0.75 <= r <= 1.25 for r in ratios)
         print(f"\n{len(runs)} runs: planned {planned_sum / 3600:.2f} CPU-hours, taken {taken_sum / 3600:.2f} "
-              f"(ratio {planned_sum / taken_sum:.2f})")
+              f"(ratio {planned_sum / taken_sum:.2f}); per run {min(ratios):.2f}-{max(ratios):.2f}, "
+              f"{within} of {len(runs)} within 25%")
     else:
         print("no complete run with CPU time per epoch yet")
 
