@@ -225,7 +225,8 @@ class FigureData:
         for m in self.methods:
             parts = []
             if m.missing:
-                seeds = "" if len(m.missing) == len(m.expected) else f" (seed{'s' * (len(m.missing) > 1)} {_ranges(m.missing)})"
+                which = f" (seed{'s' * (len(m.missing) > 1)} {_ranges(m.missing)})"
+                seeds = "" if len(m.missing) == len(m.expected) else which
                 parts.append(f"{len(m.missing)} of {len(m.expected)} seeds missing{seeds}")
             if m.in_progress:
                 parts.append(f"{m.in_progress} run(s) in progress")
