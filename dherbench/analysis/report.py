@@ -40,7 +40,6 @@ import numpy as np
 import pandas as pd
 
 from ..experiment import provenance, store
-from ..experiment.provenance import package_version
 from ..baselines.methods import METHODS
 from . import stats
 from .figures import FIGURES, FINAL_FRACTION, FigureData, figure_data, make_figures
@@ -389,7 +388,7 @@ def hypothesis_finding(results: list[TestResult]) -> str:
 
 
 def versions() -> dict[str, str]:
-    return {name: package_version(name) or "not installed" for name in PACKAGES}
+    return {name: provenance.package_version(name) or "not installed" for name in PACKAGES}
 
 
 def cpu_types(frame: pd.DataFrame) -> list[tuple[str, int]]:
