@@ -8,10 +8,11 @@ target: within 25%. Two ways to make the plan:
   per-run ratios are the test: summed over runs of one cell, leave-one-out
   means add up to the cell's total by construction, so the total's ratio is
   close to 1.00 whatever the plan's quality.
-- ``--before T`` (an ISO time, e.g. 2026-12-18T11:13): what `--dry-run` said at
-  time T. The runs started at or after T (``provenance.written_at``) are
-  planned from the complete runs started before it only, so the total is a
-  real out-of-sample check.
+- ``--before T`` (an ISO time in UTC, e.g. 2026-12-18T11:13): the runs started
+  at or after T (``provenance.written_at``) are planned from the complete runs
+  started before it only, so the total is a real out-of-sample check. Where no
+  run was in progress at T this is the speed `--dry-run` planned with then (it
+  also pools the finished epochs of runs in progress).
 
     python benchmarks/plan_accuracy.py [--results results] [--before T]
 """
