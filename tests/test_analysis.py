@@ -553,6 +553,23 @@ def test_the_goal_view_finding_speaks_for_each_baseline(tmp_path, plain_live, ex
            f"{beats_plain} with the live goal." in finding
 
 
+@pytest.mark.parametrize("pushing_epochs, warned", [(EPOCHS, False), (EPOCHS // 2, True)])
+def test_a_comparison_across_tasks_warns_only_when_the_training_differs(tmp_path, pushing_epochs, warned):
+    """Claim 4 sets DHER on Dy-Reaching against DHER on Dy-Pushing: that the tasks differ is the question,
+    not a schedule mismatch; a different number of epochs is one."""
+    from dherbench.analysis.report import Test, evaluate_test
+
+    for seed in range(2):
+        write_run(tmp_path, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed), velocity=0.011)
+        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.7, 6.0, seed, n=pushing_epochs), velocity=0.011,
+                  epochs=pushing_epochs)
+    frame = load(tmp_path)
+    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", "3c")}
+    result = evaluate_test(Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)), figures)
+    assert result.verdict == "supported"
+    assert (result.warnings == ["the compared cells were trained on different schedules"]) is warned
+
+
 def test_an_undecided_claim_says_how_its_tests_with_data_came_out(tmp_path):
     """Claim 1 waits on the dense cells a later grid runs; until then its headline still says what the runs
     so far show, not only what is missing."""

@@ -208,6 +208,15 @@ class Selection:
         return self.frame.drop_duplicates("run_id")[cols].reset_index(drop=True)
 
 
+def without_task(key: str) -> str:
+    """A schedule key less its task (name, parameters, ``env_kwargs``): what must still be equal
+    for cells of different tasks to be compared (claim 4's Dy-Reaching against Dy-Pushing)."""
+    d = json.loads(key)
+    for name in ("task", "env_kwargs"):
+        d.pop(name, None)
+    return json.dumps(d, sort_keys=True, default=str)
+
+
 def _describe_schedule(key: str) -> str:
     d = json.loads(key)
     text = f"{d.get('algo')}, {d.get('epochs')} epochs x {d.get('episodes_per_epoch')} episodes"

@@ -43,7 +43,7 @@ from ..experiment import provenance, store
 from ..baselines.methods import METHODS
 from . import stats
 from .figures import FIGURES, FINAL_FRACTION, FigureData, figure_data, make_figures
-from .load import load
+from .load import load, without_task
 
 EARLY_FRACTION = 0.2  # "early", "at the beginning": the first 20% of training (800 episodes on Dy-Snake's 4,000)
 WORKS = 0.5  # "works well" / "a good result": mean success >= 0.5; "fails", "does not work well": below
@@ -277,10 +277,12 @@ def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
                 missing.append((figure_id, _legend(data, method, variant), why))
             row.append(valid)
             if data.selection is not None and data.selection.schedule is not None:
-                schedules.add(data.selection.schedule)
+                schedules.add((data.spec.task, data.selection.schedule))
         samples.append(row)
     if missing:
         return TestResult(test, "no data", missing=missing)
+    if len({task for task, _ in schedules}) > 1:  # another task is another task: compare how they trained
+        schedules = {(None, without_task(key)) for _, key in schedules}
     if len(schedules) > 1 and test.metric != "final":
         warnings.append("the compared cells were trained on different schedules")
     a, b = samples
