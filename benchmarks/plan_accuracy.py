@@ -55,9 +55,7 @@ def _totals(runs: list[Run]) -> dict[tuple, list[float]]:
     """[CPU seconds, episodes] summed per speed key."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
     for _, config, cpu, episodes, _ in runs:
-        for key in plan.speed_keys(config.task, config.algo, config.method):
-            totals[key][0] += cpu
-            totals[key][1] += episodes
+        plan.add_to_totals(totals, config.task, config.algo, config.method, cpu, episodes)
     return totals
 
 

@@ -36,6 +36,14 @@ def speed_keys(task: str, algo: str, method: str) -> tuple[tuple, tuple]:
     return (task, algo, method), (task, algo)
 
 
+def add_to_totals(totals: dict[tuple, list[float]], task: str, algo: str, method: str, cpu_s: float,
+                  episodes: float) -> None:
+    """Pool one measurement into ``totals`` ([CPU seconds, episodes] per ``speed_keys``)."""
+    for key in speed_keys(task, algo, method):
+        totals[key][0] += cpu_s
+        totals[key][1] += episodes
+
+
 def measured_speed(out: str | Path) -> dict[tuple, float]:
     """CPU seconds per training episode over every stored epoch that recorded its CPU time (``speed_keys``)."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
@@ -50,14 +58,12 @@ def measured_speed(out: str | Path) -> dict[tuple, float]:
         except Exception:
             continue
         episodes, cpu = columns["episodes"], columns["cpu_s"]
-        keys = speed_keys(columns["task"][0], columns["algo"][0], columns["method"][0])
+        cell = (columns["task"][0], columns["algo"][0], columns["method"][0])
         for i, seconds in enumerate(cpu):
             if seconds is None or episodes[i] is None:
                 continue
             n = episodes[i] - (episodes[i - 1] if i > 0 and episodes[i - 1] is not None else 0)
-            for k in keys:
-                totals[k][0] += float(seconds)
-                totals[k][1] += float(n)
+            add_to_totals(totals, *cell, float(seconds), float(n))
     return {k: s / n for k, (s, n) in totals.items() if n > 0}
 
 
