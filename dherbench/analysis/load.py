@@ -34,7 +34,7 @@ import pandas as pd
 
 from ..environments import get_task
 from ..experiment import store
-from ..experiment.config import stored_env_kwargs
+from ..experiment.config import hashed_form, stored_env_kwargs
 
 REQUIRED = ("task", "method", "velocity", "seed", "epoch", "test_success_rate")
 CONFIG_COLUMNS = ("run_id", "algo", "epochs_planned", "episodes_per_epoch", "test_episodes", "hyperparameters",
@@ -70,7 +70,8 @@ def _schedule_key(config: dict, ignore: frozenset = frozenset()) -> str:
     effective = config.get("effective")
     if not isinstance(effective, dict):
         return json.dumps(request, sort_keys=True, default=str)
-    shared = {k: v for k, v in effective.items() if k not in ("seed", "replay")}
+    # settings at a default that computes what the code did before they existed count as absent
+    shared = {k: v for k, v in hashed_form(effective).items() if k not in ("seed", "replay")}
     task = dict(shared.get("task", {}))
     task["parameters"] = {k: v for k, v in task.get("parameters", {}).items()
                           if k not in ("velocity", "reward_type") and k not in ignored_env}
@@ -91,17 +92,22 @@ def _schedule_key(config: dict, ignore: frozenset = frozenset()) -> str:
 def variant_of(config: dict, variants) -> str | None:
     """Which of ``variants`` (the grid's, for this run's method) a stored run belongs to.
 
-    The variant whose settings its request carries, all of them; "" (the grid's own cell) when
-    it carries none of any variant's; None when it carries some but not all (no cell of the grid).
+    The variant whose settings its request carries, all of them (the one with the most settings where
+    several do: Dy-Snake's Algorithm 1 assembly with the squared loss carries the Algorithm 1 variant's
+    too); "" (the grid's own cell) when it carries none of any variant's; None when it carries some but
+    not all (no cell of the grid).
     """
     request = {"hyperparameters": config.get("hyperparameters") or {}, "env_kwargs": config.get("env_kwargs") or {}}
-    touched = False
+    touched, best, best_size = False, None, -1
     for variant in variants:
         settings = variant.settings
         pairs = [(kind, k, v) for kind, values in settings.items() for k, v in values.items()]
         if all(k in request[kind] and _same(request[kind][k], v) for kind, k, v in pairs):
-            return variant.name
+            if len(pairs) > best_size:
+                best, best_size = variant.name, len(pairs)
         touched |= any(k in request[kind] for kind, k, _ in pairs)
+    if best is not None:
+        return best
     return None if touched else ""
 
 

@@ -22,7 +22,13 @@ from stock SB3 is changed; everything else is SB3's own code path:
   ``double_q`` (OpenAI Baselines' deepq, which the companion code trains
   with, uses double Q-learning by default; SB3's DQN does not): the next
   action is the online network's argmax, valued by the target network.
-  ``double_q=False`` is SB3's own ``train``, untouched.
+  ``double_q=False`` is SB3's own ``train``, untouched. ``td_loss`` picks the
+  TD loss: ``"huber"`` (default; Baselines deepq's, delta 1, which the
+  companion trains with, and SB3's) or ``"squared"`` (the mean squared TD
+  error). Under the companion's gamma 1.0 the Huber loss lets Dy-Snake's Q
+  drift down without bound and DQN does not learn the task; with the squared
+  loss it does (``benchmarks/snake_q_drift.py``, issue 28). The paper does not
+  say which loss its DQN curve was trained with.
 - ``StopsBetweenRollouts``: lets the train loop end ``learn`` after a given
   episode, once its last transition is stored and trained on (SB3's own way,
   a callback's ``on_step`` returning False, drops the transition it has seen).
@@ -45,6 +51,7 @@ from .flat_adam import FlatAdam
 from .normalizer import EpisodeBatchNormalizer
 
 NEXT_GOALS = ("next", "current")
+TD_LOSSES = {"huber": F.smooth_l1_loss, "squared": F.mse_loss}  # CompanionDQN(td_loss=...)
 
 
 class ModeCachedMultiInputPolicy(MultiInputPolicy):
@@ -218,17 +225,24 @@ class CompanionDDPG(DDPG):
 
 class CompanionDQN(DQN):
     """DQN whose epsilon schedule spans ``planned_total_steps`` across many ``learn`` calls,
-    with Baselines' double Q-learning as an option (``double_q``; module docstring)."""
+    with Baselines' double Q-learning (``double_q``) and the TD loss (``td_loss``) as options
+    (module docstring)."""
 
-    def __init__(self, *args, planned_total_steps: int = 200_000, double_q: bool = False, **kwargs):
+    def __init__(self, *args, planned_total_steps: int = 200_000, double_q: bool = False, td_loss: str = "huber",
+                 **kwargs):
+        if td_loss not in TD_LOSSES:
+            raise ValueError(f"unknown td_loss {td_loss!r}; choose one of {', '.join(TD_LOSSES)}")
         self.planned_total_steps = int(planned_total_steps)
         self.double_q = bool(double_q)
+        self.td_loss = td_loss
         super().__init__(*args, **kwargs)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
-        """SB3's update; with ``double_q`` its target uses the online net's greedy next action."""
-        if not self.double_q:
+        """SB3's update; with ``double_q`` its target uses the online net's greedy next action,
+        and ``td_loss`` picks the loss on the TD error."""
+        if not self.double_q and self.td_loss == "huber":
             return super().train(gradient_steps, batch_size)
+        loss_function = TD_LOSSES[self.td_loss]
         self.policy.set_training_mode(True)
         sb3.update_learning_rate(self, self.policy.optimizer)
         losses = []
@@ -236,11 +250,15 @@ class CompanionDQN(DQN):
             data = self.replay_buffer.sample(batch_size, env=sb3.vec_normalize_env(self))
             discounts = data.discounts if data.discounts is not None else self.gamma
             with th.no_grad():
-                next_actions = self.q_net(data.next_observations).argmax(dim=1, keepdim=True)
-                next_q = th.gather(self.q_net_target(data.next_observations), dim=1, index=next_actions)
+                target_values = self.q_net_target(data.next_observations)
+                if self.double_q:
+                    next_actions = self.q_net(data.next_observations).argmax(dim=1, keepdim=True)
+                    next_q = th.gather(target_values, dim=1, index=next_actions)
+                else:  # SB3's own target: the target net's max
+                    next_q = target_values.max(dim=1).values.reshape(-1, 1)
                 target_q = data.rewards + (1 - data.dones) * discounts * next_q
             current_q = th.gather(self.q_net(data.observations), dim=1, index=data.actions.long())
-            loss = F.smooth_l1_loss(current_q, target_q)
+            loss = loss_function(current_q, target_q)
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()

@@ -176,9 +176,11 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec(
             "dqn", "DQN", "dherbench.baselines.algorithms:StatsCompanionDQN", True,
             # gamma 1.0 and double_q: OpenAI Baselines deepq's defaults, which the companion's
-            # train_dysnake.py keeps (REFERENCE.md); SB3's own DQN: gamma 0.99, no double Q
+            # train_dysnake.py keeps (REFERENCE.md); SB3's own DQN: gamma 0.99, no double Q.
+            # td_loss "huber": deepq's TD loss (and SB3's); "squared" is the loss under which DQN
+            # learns Dy-Snake (algorithms.CompanionDQN; the paper does not say which it used).
             dict(
-                learning_rate=1e-3, buffer_size=50_000, batch_size=32, gamma=1.0, double_q=True,
+                learning_rate=1e-3, buffer_size=50_000, batch_size=32, gamma=1.0, double_q=True, td_loss="huber",
                 exploration_fraction=0.1, exploration_final_eps=0.02, planned_total_steps=200_000,
                 learning_starts=1000, target_update_interval=500, train_freq=1, gradient_steps=1,
                 policy_kwargs={"net_arch": [32, 32]},

@@ -8,7 +8,9 @@ defaults merged with the spec's and the overrides), every replay-buffer option,
 every task parameter (constructor defaults included), the schedule and the
 seed. ``train.build_run`` builds the run from exactly that dictionary, and the
 run id is a hash of it, so naming a default explicitly gives the same id and
-changing a default in code gives a new one. Classes are named by their
+changing a default in code gives a new one (a setting added at the default
+that computes what the code computed before is hashed only off that default,
+``HASHED_OFF_DEFAULT_ONLY``, so adding it keeps stored ids). Classes are named by their
 registry entries (a class moved to another module computes the same);
 ``classes()`` gives their Python names for the provenance.
 
@@ -146,10 +148,10 @@ class RunConfig:
         stored id. ``ValueError`` (naming the settings) where today's code cannot
         express the stored configuration, e.g. a setting it no longer has.
         """
-        effective = saved["effective"]
         names = {f for f in cls.__dataclass_fields__} - {"hyperparameters", "env_kwargs"}
         base = cls.from_dict({k: v for k, v in saved.items() if k in names}).resolved()
         today = canonical(base.effective())
+        effective = with_added_defaults(saved["effective"], today)  # same id: config_hash drops them again
         sections = (("algorithm", "arguments", ""), ("replay", "options", "replay."), ("task", "parameters", None))
         hyper, env, unknown = {}, {}, []
         for section, key, prefix in sections:
@@ -225,8 +227,39 @@ class StoredRun:
         return cls(run_id=str(saved.get("run_id", folder_name)), **{k: saved[k] for k in types})
 
 
+# Settings added with a default that computes exactly what the code computed before they existed
+# (a test of the change holds each equivalence): hashed only where a run departs from that default,
+# so adding one keeps every stored run's id; the effective configuration records them either way.
+# (section, key, setting, the default): e.g. DQN's td_loss (0.4.0), "huber" as before.
+HASHED_OFF_DEFAULT_ONLY = (
+    ("algorithm", "arguments", "td_loss", "huber"),
+)
+
+
+def hashed_form(effective: dict) -> dict:
+    """``canonical(effective)`` less the settings of ``HASHED_OFF_DEFAULT_ONLY`` that are at their default:
+    what a run's id hashes, and what tells two stored configurations apart."""
+    out = canonical(effective)
+    for section, key, name, default in HASHED_OFF_DEFAULT_ONLY:
+        block = out.get(section, {}).get(key)
+        if isinstance(block, dict) and name in block and block[name] == canonical(default):
+            del block[name]
+    return out
+
+
+def with_added_defaults(stored: dict, today: dict) -> dict:
+    """A stored effective configuration (a copy) with each ``HASHED_OFF_DEFAULT_ONLY`` setting it predates
+    filled in at its default, where today's configuration ``today`` has the setting."""
+    out = canonical(stored)
+    for section, key, name, default in HASHED_OFF_DEFAULT_ONLY:
+        block, current = out.get(section, {}).get(key), today.get(section, {}).get(key, {})
+        if isinstance(block, dict) and name in current and name not in block:
+            block[name] = canonical(default)
+    return out
+
+
 def config_hash(effective: dict) -> str:
-    text = json.dumps(canonical(effective), sort_keys=True, separators=(",", ":"))
+    text = json.dumps(hashed_form(effective), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
