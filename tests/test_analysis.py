@@ -164,9 +164,13 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     for package in ("dherbench", "torch", "stable-baselines3", "gymnasium", "gymnasium-robotics", "mujoco", "numpy"):
         assert f"| {package} |" in text
     assert "commit `" in text and "Verdict rule" in text and "last 10% of its epochs" in text
-    assert text.count("**Verdict: ") == 5 and "**Verdict: contradicted.**" in text
-    # the Figure 3 claims read two ways; the synthetic runs have no baseline as published
-    assert text.count("**Like for like: ") == 3 and text.count("**As published: ") == 3
+    assert text.count("**Verdict: ") == 3 and "**Verdict: contradicted.**" in text
+    # claims 1, 2 and 4 read two ways (as published), claims 7 and 8 too (the squared TD loss); the synthetic runs
+    # have no baseline as published and no squared-loss cell
+    assert text.count("**Like for like: ") == 5 and text.count("**As published: ") == 3
+    assert text.count("**Squared TD loss: ") == 2 and "| claim | like for like | as published | squared TD loss |" in text
+    assert "## Why Dy-Snake's DQN fails" in text and "**No data yet.**" in text
+    assert "\\|DHER - DQN\\|" in text  # a "|" in a test's label does not end its table cell
     assert "## Why the paper's Figure 3 looks as it does" in text and "**Not decided yet**" in text
     assert "| DHER | 5 / 5 |" in text  # a figure table row: seeds complete / expected
     assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
@@ -183,7 +187,8 @@ def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
     # 3a has every seed of its grid's own cells; only the baselines as published (a variant) are not stored
     assert not drawn["3a"].empty and drawn["4"].empty
     assert all("as published" in line for line in drawn["3a"].missing) and len(drawn["3a"].missing) == 2
-    assert drawn["7"].partial and "DQN: 2 of 5 seeds missing (seeds 3-4)" in drawn["7"].missing
+    assert drawn["7"].partial and "DQN (Huber loss): 2 of 5 seeds missing (seeds 3-4)" in drawn["7"].missing
+    assert "DQN (squared loss): 5 of 5 seeds missing" in drawn["7"].missing
     for fid in ("3a", "3c", "5"):
         assert _has_colour(drawn[fid].path, METHOD_COLORS["dher"])
     assert _has_colour(drawn["3b"].path, METHOD_COLORS["dense2"])
@@ -418,7 +423,32 @@ def test_the_published_variant_is_drawn_in_its_method_s_colour_with_another_line
     from dherbench.analysis.figures import _style
 
     data = figure_data(load(tmp_path), FIGURES["3a"])
-    assert _style(data.cell("her"))[0] != _style(data.cell("her", "published"))[0]  # a dash pattern of its own
+    spec = FIGURES["3a"]
+    assert _style(data.cell("her"), spec)[0] != _style(data.cell("her", "published"), spec)[0]  # its own dashes
+
+
+def test_snake_figures_draw_one_line_style_per_td_loss_and_say_so(tmp_path, monkeypatch):
+    from dherbench.analysis.figures import LINE_BY_STYLES, _style, line_by_note
+
+    squared = {"td_loss": "squared"}
+    cells = [("plain", {}), ("plain", squared), ("dher", {}), ("dher", squared),
+             ("dher", {"replay.assembly": "algorithm1", **squared})]
+    for method, hyper in cells:
+        write_run(tmp_path, "dy-snake", method, 0, [0.1, 0.2], epochs=2, hyperparameters=hyper)
+    data = figure_data(load(tmp_path), FIGURES["6"])
+    styles = {(m.method, m.variant): _style(m, data.spec) for m in data.methods}
+    solid, dashed = LINE_BY_STYLES[0][0], LINE_BY_STYLES[1][0]
+    assert styles[("plain", None)][0] == styles[("dher", None)][0] == solid
+    assert styles[("plain", "squared")][0] == styles[("dher", "squared")][0] == dashed
+    # the Algorithm 1 assembly with the squared loss: dashed, and hollow (it sets more than the loss)
+    assert styles[("dher", "algorithm1_squared")][0] == dashed and styles[("dher", "algorithm1_squared")][2] == "white"
+    assert styles[("dher", "squared")][2] is None
+    assert [m.run_ids != [] for m in data.methods if m.method in ("plain", "dher")].count(True) == 5
+    assert "solid td_loss=huber, dashed td_loss=squared" in line_by_note(data.spec)
+    ax = _drawn_axes(monkeypatch, tmp_path, "6")
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert any(label.startswith("DQN (squared loss)") for label in labels)
+    assert any(label.startswith("DHER (Algorithm 1 assembly, squared loss)") for label in labels)
 
 
 def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says_so(tmp_path):

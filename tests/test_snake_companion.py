@@ -385,6 +385,89 @@ def test_double_q_target_uses_the_online_argmax_valued_by_the_target_net():
     assert sb3_loss != expected
 
 
+@pytest.mark.parametrize("double_q", [True, False])
+def test_squared_td_loss_is_the_mean_squared_td_error_on_the_same_target(double_q):
+    model = _dqn(CompanionDQN, double_q=double_q, td_loss="squared")
+    model.learn(200)
+    np.random.seed(5)
+    data = model.replay_buffer.sample(16, env=None)
+    th.manual_seed(1)
+    with th.no_grad():  # a target net unlike the online one, so the double-Q and SB3 targets differ
+        for p in model.q_net_target.parameters():
+            p.add_(th.randn_like(p))
+    q_net, q_target = copy.deepcopy(model.q_net), copy.deepcopy(model.q_net_target)
+    with th.no_grad():
+        values = q_target(data.next_observations)
+        if double_q:
+            next_q = values.gather(1, q_net(data.next_observations).argmax(dim=1, keepdim=True))
+        else:
+            next_q = values.max(1, keepdim=True)[0]
+        target = data.rewards + (1 - data.dones) * 0.9 * next_q
+        current = q_net(data.observations).gather(1, data.actions.long())
+        expected = ((current - target) ** 2).mean().item()
+        huber = F.smooth_l1_loss(current, target).item()
+    model.replay_buffer.sample = lambda batch_size, env=None: data
+    model.train(1, 16)
+    assert model.logger.name_to_value["train/loss"] == pytest.approx(expected, rel=1e-6) and expected != huber
+
+
+def test_huber_td_loss_is_the_update_of_before():
+    """td_loss="huber" (the default) is bit for bit the update before the setting existed, with and without
+    double Q: SB3's own ``train``, and the double-Q path that a test above checks by hand."""
+    ours = _dqn(CompanionDQN, double_q=False, td_loss="huber")
+    ours.learn(400)
+    stock = _dqn(_SB3Update)
+    stock.learn(400)
+    assert all(th.equal(a, b) for a, b in zip(ours.policy.state_dict().values(), stock.policy.state_dict().values()))
+    named = _dqn(CompanionDQN, double_q=True, td_loss="huber")  # build, then learn, one at a time (seeding)
+    named.learn(400)
+    default = _dqn(CompanionDQN, double_q=True)
+    default.learn(400)
+    assert all(th.equal(a, b) for a, b in zip(named.policy.state_dict().values(), default.policy.state_dict().values()))
+
+
+def test_td_loss_is_recorded_and_in_the_run_id_only_where_it_departs_from_huber():
+    from dherbench.experiment.config import config_hash
+
+    plain = RunConfig("dy-snake", "plain").resolved()
+    effective = plain.effective()
+    assert effective["algorithm"]["arguments"]["td_loss"] == "huber"  # recorded in the effective configuration
+    # the id is the one of before the setting existed (the configuration without it), pinned here
+    del effective["algorithm"]["arguments"]["td_loss"]
+    assert plain.run_id == config_hash(effective) == "791a32f3ebe0"
+    assert RunConfig("dy-snake", "plain", hyperparameters=(("td_loss", "huber"),)).resolved() == plain
+    squared = RunConfig("dy-snake", "plain", hyperparameters=(("td_loss", "squared"),)).resolved()
+    assert squared.run_id != plain.run_id
+    assert squared.effective()["algorithm"]["arguments"]["td_loss"] == "squared"
+    # a run stored before the setting existed is reproduced under its own id
+    saved = {"run_id": plain.run_id, **plain.to_dict(), "effective": effective}
+    assert RunConfig.reproducing(saved).run_id == plain.run_id
+
+
+def test_bad_td_loss_is_a_one_line_error():
+    from dherbench.experiment import train
+
+    with pytest.raises(ValueError, match="unknown td_loss 'l1'; choose one of huber, squared"):
+        train.build_run(RunConfig("dy-snake", "plain", hyperparameters=(("td_loss", "l1"),)))
+
+
+@pytest.mark.parametrize("grid", ["snake", "herplus"])
+def test_snake_grids_run_every_cell_with_both_td_losses(grid):
+    from dherbench.experiment.grid import expand, load_grid
+
+    runs = expand(load_grid(grid))[0]
+    losses = [dict(r.hyperparameters).get("td_loss", "huber") for r in runs]
+    assert losses.count("huber") == losses.count("squared") == len(runs) // 2
+    cells = {(r.method, tuple(sorted((k, v) for k, v in r.hyperparameters if k != "td_loss"))) for r in runs}
+    for method, rest in cells:  # each cell in both readings, every seed
+        for loss in ("huber", "squared"):
+            seeds = {r.seed for r in runs if r.method == method and dict(r.hyperparameters).get("td_loss", "huber")
+                     == loss and tuple(sorted((k, v) for k, v in r.hyperparameters if k != "td_loss")) == rest}
+            assert seeds == set(range(5))
+    both = {r.run_id for g in ("snake", "herplus") for r in expand(load_grid(g))[0]}
+    assert len(both) == 70  # issue 28: 7 cells x 2 losses x 5 seeds (DQN and DHER shared by the two grids)
+
+
 # schedule -------------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("grid", ["snake", "herplus"])
 def test_snake_grids_run_the_companions_budget_and_smoke_stays_short(grid):

@@ -8,7 +8,10 @@ on n (a 95% bootstrap CI from 3 seeds, the range of 2, none for 1; the legend
 says which). Each method has its own colour, line style and markers, so
 identical curves stay visible; a method's variants in its grid
 (``[variants.NAME]``) are drawn in the method's colour with a line style of
-their own, and the legend names them. A curve may be smoothed over a window of
+their own, and the legend names them. A figure may instead draw one line style
+per value of a setting (``FigureSpec.line_by``: Dy-Snake's TD loss, solid
+Huber and dashed squared), every method in it; variants that also set
+something else get hollow markers, and the caption says which style is which. A curve may be smoothed over a window of
 points (a figure's default, or ``--smooth``); the caption names the window, and
 scores are always computed unsmoothed. The grid a figure comes from says which cells and seeds it
 should have; missing ones are listed and the figure's title says "partial".
@@ -52,6 +55,8 @@ METHOD_STYLES = {
 }
 # A variant's curve: its method's colour and marker (hollow), with one of these line styles.
 VARIANT_LINESTYLES = ((0, (6, 2)), (0, (2, 2)), (0, (8, 2, 2, 2)))
+# A ``line_by`` figure's line styles, one per value of its setting, with their names for the caption.
+LINE_BY_STYLES = (("-", "solid"), ((0, (5, 2)), "dashed"), ((0, (1, 1.5)), "dotted"))
 MARKERS_PER_CURVE = 8
 MIN_SEEDS_FOR_CI = 3  # below this a bootstrap "95% CI" is only the seeds' range, and is labelled so
 FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epochs (at least its last)
@@ -69,6 +74,9 @@ class FigureSpec:
     algo_label: str = "ddpg"  # legend names: METHODS[m].legend(algo_label)
     smooth: int = 1  # default smoothing window, in points (1: none)
     tasks: tuple[str, ...] = ()  # a final-success figure's tasks (each at ``velocity``)
+    # (hyperparameter, its values): a curve's line style is its cell's value of that setting (LINE_BY_STYLES
+    # in this order; the first is the default, for cells that do not set it) instead of its method's own
+    line_by: tuple[str, tuple[str, ...]] | None = None
 
     @property
     def kind(self) -> str:
@@ -76,6 +84,7 @@ class FigureSpec:
 
 
 _FIG3 = ("plain", "her", "dense", "dense2", "dher")
+_TD_LOSS = ("td_loss", ("huber", "squared"))  # Dy-Snake's DQN in both readings (snake.toml, herplus.toml)
 FIGURES: dict[str, FigureSpec] = {
     f.id: f
     for f in (
@@ -88,9 +97,9 @@ FIGURES: dict[str, FigureSpec] = {
                    ("plain", "her", "herplus", "dher")),
         # Dy-Snake: 10 test episodes per point, so a point moves in steps of 0.1: drawn smoothed over 5 points
         FigureSpec("6", "Figure 6: Dy-Snake", "snake", "dy-snake", None, _FIG3, x="episodes", algo_label="dqn",
-                   smooth=5),
+                   smooth=5, line_by=_TD_LOSS),
         FigureSpec("7", "Figure 7: Dy-Snake, HER+ knows how the food moves", "herplus", "dy-snake", None,
-                   ("plain", "herplus", "dher"), x="episodes", algo_label="dqn", smooth=5),
+                   ("plain", "herplus", "dher"), x="episodes", algo_label="dqn", smooth=5, line_by=_TD_LOSS),
         FigureSpec("goalview", "Goal-view hypothesis: final success, baselines live and as published",
                    "goalview", None, 0.011, ("plain", "her", "dher"), tasks=("dy-reaching", "dy-circling",
                                                                             "dy-pushing")),
@@ -187,6 +196,7 @@ class MethodData:
     expected: set[int]
     variant: str | None = None
     variant_index: int = -1  # which of the method's variants (its line style); -1: the method's own
+    settings: dict = field(default_factory=dict)  # the variant's hyperparameters ({}: the grid's own cell)
 
     @property
     def missing(self) -> list[int]:
@@ -280,7 +290,7 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) 
         index = grid.variants_of(method).index(variant) if variant is not None else -1
         methods.append(MethodData(method, cell_legend(method, spec.algo_label, variant, grid), x, matrix, run_ids,
                                   seeds, complete, _expected_for(expected, task, velocity, method, name), name,
-                                  index))
+                                  index, dict(variant.hyperparameters) if variant is not None else {}))
     notes = list(selection.ignored)
     if selection.schedule is not None:
         failed = selection.runs[selection.runs["failed"] & ~selection.runs["complete"]]
@@ -373,12 +383,28 @@ def _smoothing_note(data: FigureData, window: int) -> str:
     return f"curves smoothed: each point is the mean of the last {window} evaluations{span} of each run"
 
 
-def _style(m: MethodData) -> tuple:
-    """(linestyle, marker, marker face) of a curve: the method's own, or its variant's."""
+def _style(m: MethodData, spec: FigureSpec) -> tuple:
+    """(linestyle, marker, marker face) of a curve: the method's own, its variant's, or (``line_by``) its
+    setting's value's, hollow where its variant sets more than that."""
     linestyle, marker = METHOD_STYLES.get(m.method, ("-", "o"))
+    if spec.line_by is not None:
+        name, values = spec.line_by
+        value = m.settings.get(name, values[0])
+        index = values.index(value) if value in values else len(values)
+        others = set(m.settings) - {name}
+        return LINE_BY_STYLES[index % len(LINE_BY_STYLES)][0], marker, "white" if others else None
     if m.variant is None:
         return linestyle, marker, None
     return VARIANT_LINESTYLES[m.variant_index % len(VARIANT_LINESTYLES)], marker, "white"
+
+
+def line_by_note(spec: FigureSpec) -> str:
+    """The caption's key to a ``line_by`` figure's line styles ("" for any other figure)."""
+    if spec.line_by is None:
+        return ""
+    name, values = spec.line_by
+    styles = ", ".join(f"{LINE_BY_STYLES[k % len(LINE_BY_STYLES)][1]} {name}={v}" for k, v in enumerate(values))
+    return f"line style: {styles}; colour and marker: the method (hollow: another variant of it)"
 
 
 def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None:
@@ -401,7 +427,7 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
         seeds = f"n={n}" + (f" of {len(m.expected)}" if m.expected and len(m.expected) != n else "")
         label = f"{m.legend} ({seeds}, {band_label(int(count.max()) if count.size else 0)})"
         color = METHOD_COLORS.get(m.method)
-        linestyle, marker, face = _style(m)
+        linestyle, marker, face = _style(m, data.spec)
         # markers at staggered points (each method its own offset), so curves on top of each other all show
         step = max(len(drawn), len(m.x) // MARKERS_PER_CURVE) if len(m.x) >= len(drawn) else 1
         ax.plot(m.x, mean, color=color, label=label, lw=1.8, linestyle=linestyle, marker=marker, markersize=5,
@@ -414,7 +440,7 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if not data.empty:
         ax.legend(loc="best", fontsize=8, framealpha=0.85)
-    note = _footnote([_smoothing_note(data, window), data.summary()] + data.notes)
+    note = _footnote([_smoothing_note(data, window), line_by_note(data.spec), data.summary()] + data.notes)
     lines = note.count("\n") + 1 if note else 0
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
@@ -575,7 +601,7 @@ def plot_final(data: FinalData, path: Path) -> None:
             x = j - 0.4 + width * (k + 0.5)
             scores = final_scores(m)
             color = METHOD_COLORS.get(m.method)
-            _, marker, face = _style(m)
+            _, marker, face = _style(m, data.spec)
             label = None if m.legend in labelled else m.legend
             labelled.add(m.legend)
             if len(scores) == 0:  # in the legend all the same, so that a partial figure names every cell

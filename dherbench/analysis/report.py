@@ -17,12 +17,15 @@ otherwise; it has no data when a cell it needs has fewer than 2 complete seeds.
 A claim is contradicted if any test is, supported if every test is, and
 inconclusive otherwise ("no data: ..." when tests lack data, with how the tests that have data came out).
 
-Claims about Figure 3 get two verdicts: *like for like* (every method sees the
-live goal: the grid's own cells) and *as published* (the paper's baselines
-read the goal at reset, its ``published`` variant, beside DHER live). A cell
-of a test names its variant as a third element: ("3a", "her", "published").
-The section "Why the paper's Figure 3 looks as it does" tests the goal-view
-hypothesis the same way and says what the data show, "no" included.
+A claim may be read more than one way (``Reading``): *like for like* (the
+grids' own cells: every method sees the live goal; on Dy-Snake every DQN trains
+with the companion's Huber loss), *as published* (Figure 3's baselines read the
+goal at reset, its ``published`` variant, beside DHER live) and *squared TD
+loss* (every Dy-Snake cell with DQN's TD loss squared, the grids' ``squared``
+variants). A cell of a test names its variant as a third element: ("3a",
+"her", "published"). The sections "Why the paper's Figure 3 looks as it does"
+and "Why Dy-Snake's DQN fails" test the goal-view and the TD-loss hypotheses the
+same way and say what the data show, "no" included.
 
 The report is a function of the stored runs and the code: the same runs give
 the same bytes (no clock, and the commit named is the last one that changed
@@ -42,7 +45,7 @@ import pandas as pd
 from ..experiment import provenance, store
 from ..baselines.methods import METHODS
 from . import stats
-from .figures import FIGURES, FINAL_FRACTION, FigureData, figure_data, make_figures
+from .figures import FIGURES, FINAL_FRACTION, FigureData, MethodData, figure_data, make_figures
 from .load import load, without_task
 
 EARLY_FRACTION = 0.2  # "early", "at the beginning": the first 20% of training (800 episodes on Dy-Snake's 4,000)
@@ -69,13 +72,25 @@ class Test:
 
 
 @dataclass(frozen=True)
+class Reading:
+    """Another reading of a claim: the same claim tested on other cells (e.g. the baselines as published)."""
+
+    name: str  # a column of the verdicts table (READINGS)
+    tests: tuple[Test, ...]
+    text: str  # how the claim was turned into these tests
+
+
+@dataclass(frozen=True)
 class Claim:
     number: int
     text: str
-    tests: tuple[Test, ...]  # like for like: the grid's own cells
+    tests: tuple[Test, ...]  # like for like: the grids' own cells
     reading: str  # how the claim was turned into tests
-    published: tuple[Test, ...] = ()  # as published: the baselines' ``published`` variant where the grid has one
-    published_reading: str = ""
+    alternatives: tuple[Reading, ...] = ()
+
+
+LIKE_FOR_LIKE, AS_PUBLISHED, SQUARED_LOSS = "like for like", "as published", "squared TD loss"
+READINGS = (LIKE_FOR_LIKE, AS_PUBLISHED, SQUARED_LOSS)  # the verdicts table's columns, in this order
 
 
 def _d(method: str) -> str:
@@ -92,6 +107,7 @@ def _cells(figures, method, variant=None):
 
 ROBOT = ("3a", "3b", "3c")
 PUBLISHED = "published"  # fig3's variant: the baselines as the paper ran them (goal read at reset)
+SQUARED = "squared"  # snake's and herplus's variant: every cell with DQN's TD loss squared
 GOAL_VIEW_BASELINES = ("plain", "her")  # the baselines fig3 runs in both goal views
 
 
@@ -109,22 +125,53 @@ def _claim1(published: bool) -> tuple[Test, ...]:
             tests.append(Test(f"{f}: DHER > {name}", "greater", "final", ((f, "dher"),), (cell,)))
     return tuple(tests)
 
+def _claim7(variant: str | None) -> tuple[Test, ...]:
+    """Claim 7's tests on Figure 6's cells, all of one TD loss (None: the grid's own, Huber)."""
+    def c(method):
+        return ("6", method) if variant is None else ("6", method, variant)
+
+    return tuple(Test(f"AUC: DHER > {_q(b)}", "greater", "auc", (c("dher"),), (c(b),))
+                 for b in ("plain", "her", "dense", "dense2")) + (
+        Test("final: DQN > DQN+HER", "greater", "final", (c("plain"),), (c("her"),)),
+        Test(f"final: DQN+HER < {WORKS}", "below", "final", (c("her"),), threshold=WORKS),
+        Test(f"success at 800 episodes: |DHER - DQN| < {CLOSE}", "close", 800.0, (c("dher"),), (c("plain"),),
+             threshold=CLOSE),
+        Test("early AUC: DQN (dense) > DQN", "greater", "early", (c("dense"),), (c("plain"),)),
+        Test("early AUC: DQN (dense-2) > DQN", "greater", "early", (c("dense2"),), (c("plain"),)),
+        Test(f"final: DQN (dense) - DQN < {CLOSE}", "below", "final", (c("dense"),), (c("plain"),), threshold=CLOSE),
+        Test(f"final: DQN (dense-2) - DQN < {CLOSE}", "below", "final", (c("dense2"),), (c("plain"),),
+             threshold=CLOSE))
+
+
+def _claim8(variant: str | None) -> tuple[Test, ...]:
+    """Claim 8's tests on Figure 7's cells, all of one TD loss (None: the grid's own, Huber)."""
+    def c(method):
+        return ("7", method) if variant is None else ("7", method, variant)
+
+    return (Test("early AUC: HER+ > DQN", "greater", "early", (c("herplus"),), (c("plain"),)),
+            Test("early AUC: DHER > DQN", "greater", "early", (c("dher"),), (c("plain"),)),
+            Test("AUC: DHER > HER+", "greater", "auc", (c("dher"),), (c("herplus"),)))
+
+
+_SQUARED_READING = ("every cell with DQN's TD loss squared instead of Huber (`td_loss=squared`), the same tests; "
+                    "DHER with the companion's assembly, as in the first reading.")
+
 CLAIMS: tuple[Claim, ...] = (
     Claim(1, "Fig. 3: DHER outperforms all baselines on the three robotic tasks; the baselines do not catch up "
              "after thousands of iterations.",
           _claim1(published=False),
           "final success of DHER above each baseline's, on each of the three tasks (12 tests; "
           "final success because the claim is about where training ends); every method sees the live goal.",
-          _claim1(published=True),
-          "the same 12 tests with DDPG and DDPG+HER as published (the goal read at reset); the dense-reward "
-          "baselines run only with the live goal, which can only help them."),
+          (Reading(AS_PUBLISHED, _claim1(published=True),
+                   "the same 12 tests with DDPG and DDPG+HER as published (the goal read at reset); the dense-reward "
+                   "baselines run only with the live goal, which can only help them."),)),
     Claim(2, "Vanilla DDPG is slightly better than DDPG+HER on these tasks.",
           (Test("3a-3c pooled: DDPG > DDPG+HER", "greater", "final", _cells(ROBOT, "plain"), _cells(ROBOT, "her")),),
           "final success of DDPG minus DDPG+HER, averaged over the three tasks (seeds resampled within each task); "
           "both see the live goal.",
-          (Test("3a-3c pooled: DDPG > DDPG+HER, both as published", "greater", "final",
-                _cells(ROBOT, "plain", PUBLISHED), _cells(ROBOT, "her", PUBLISHED)),),
-          "the same difference with both baselines as published (the goal read at reset)."),
+          (Reading(AS_PUBLISHED, (Test("3a-3c pooled: DDPG > DDPG+HER, both as published", "greater", "final",
+                                       _cells(ROBOT, "plain", PUBLISHED), _cells(ROBOT, "her", PUBLISHED)),),
+                   "the same difference with both baselines as published (the goal read at reset)."),)),
     Claim(3, "Dense and dense-2 rewards do not work well.",
           tuple(Test(f"{f}: {_d(m)} < {WORKS}", "below", "final", ((f, m),), threshold=WORKS)
                 for f in ROBOT for m in ("dense", "dense2")),
@@ -134,10 +181,10 @@ CLAIMS: tuple[Claim, ...] = (
           (Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)),
            Test("AUC DHER: 3b > 3c", "greater", "auc", (("3b", "dher"),), (("3c", "dher"),))),
           "\"learns faster\": a larger area under the success curve (same schedule on both sides).",
-          (Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)),
-           Test("AUC DHER: 3b > 3c", "greater", "auc", (("3b", "dher"),), (("3c", "dher"),))),
-          "DHER sees the live goal in both readings (the companion code's rollout), so both verdicts rest on the "
-          "same runs."),
+          (Reading(AS_PUBLISHED, (Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)),
+                                  Test("AUC DHER: 3b > 3c", "greater", "auc", (("3b", "dher"),), (("3c", "dher"),))),
+                   "DHER sees the live goal in both readings (the companion code's rollout), so both verdicts rest "
+                   "on the same runs."),)),
     Claim(5, "v = 0.001: DHER reaches a good result around epoch 5, about 15% better than at v = 0.011.",
           (Test(f"fig 4: DHER success at epoch 5 > {WORKS}", "above", 5.0, (("4", "dher"),), threshold=WORKS),
            Test("final DHER: v=0.001 (fig 4) > v=0.011 (fig 3a)", "greater", "final", (("4", "dher"),),
@@ -153,28 +200,17 @@ CLAIMS: tuple[Claim, ...] = (
           f"training (AUC) below {ZERO}."),
     Claim(7, "Dy-Snake: DHER best; DQN better than DQN+HER; HER fails; DQN approaches DHER around 800 episodes; "
              "dense rewards help early but not in the long run.",
-          tuple(Test(f"AUC: DHER > {_q(b)}", "greater", "auc", (("6", "dher"),), (("6", b),))
-                for b in ("plain", "her", "dense", "dense2")) + (
-              Test("final: DQN > DQN+HER", "greater", "final", (("6", "plain"),), (("6", "her"),)),
-              Test(f"final: DQN+HER < {WORKS}", "below", "final", (("6", "her"),), threshold=WORKS),
-              Test(f"success at 800 episodes: |DHER - DQN| < {CLOSE}", "close", 800.0, (("6", "dher"),),
-                   (("6", "plain"),), threshold=CLOSE),
-              Test("early AUC: DQN (dense) > DQN", "greater", "early", (("6", "dense"),), (("6", "plain"),)),
-              Test("early AUC: DQN (dense-2) > DQN", "greater", "early", (("6", "dense2"),), (("6", "plain"),)),
-              Test(f"final: DQN (dense) - DQN < {CLOSE}", "below", "final", (("6", "dense"),), (("6", "plain"),),
-                   threshold=CLOSE),
-              Test(f"final: DQN (dense-2) - DQN < {CLOSE}", "below", "final", (("6", "dense2"),), (("6", "plain"),),
-                   threshold=CLOSE)),
-          f"\"best\": the largest AUC (the paper itself says DQN catches up late, so the whole curve is meant); "
-          f"\"fails\": final success below {WORKS}; \"approaches\": success within {CLOSE} at 800 episodes; "
-          f"\"help early\": larger AUC over the first {EARLY_FRACTION:.0%} of training; \"not in the long run\": "
-          f"final success no more than {CLOSE} above DQN's."),
+          _claim7(None),
+          f"every DQN with the companion's Huber loss; \"best\": the largest AUC (the paper itself says DQN catches "
+          f"up late, so the whole curve is meant); \"fails\": final success below {WORKS}; \"approaches\": success "
+          f"within {CLOSE} at 800 episodes; \"help early\": larger AUC over the first {EARLY_FRACTION:.0%} of "
+          f"training; \"not in the long run\": final success no more than {CLOSE} above DQN's.",
+          (Reading(SQUARED_LOSS, _claim7(SQUARED), _SQUARED_READING),)),
     Claim(8, "Dy-Snake: HER+ and DHER both beat DQN early; DHER slightly better than HER+.",
-          (Test("early AUC: HER+ > DQN", "greater", "early", (("7", "herplus"),), (("7", "plain"),)),
-           Test("early AUC: DHER > DQN", "greater", "early", (("7", "dher"),), (("7", "plain"),)),
-           Test("AUC: DHER > HER+", "greater", "auc", (("7", "dher"),), (("7", "herplus"),))),
-          f"\"early\": AUC over the first {EARLY_FRACTION:.0%} of training; \"slightly better\": a larger AUC "
-          "(the paper speaks of efficiency)."),
+          _claim8(None),
+          f"every DQN with the companion's Huber loss; \"early\": AUC over the first {EARLY_FRACTION:.0%} of "
+          "training; \"slightly better\": a larger AUC (the paper speaks of efficiency).",
+          (Reading(SQUARED_LOSS, _claim8(SQUARED), _SQUARED_READING),)),
 )
 
 
@@ -193,16 +229,20 @@ class ClaimResult:
     claim: Claim
     verdict: str
     tests: list[TestResult]
-    published_verdict: str | None = None  # None: the claim has one reading only
-    published: list[TestResult] = field(default_factory=list)
+    # another reading's name -> (its verdict, its tests' results); empty: the claim has one reading only
+    alternatives: dict[str, tuple[str, list[TestResult]]] = field(default_factory=dict)
 
     @property
     def headline(self) -> str:
         return _headline(self.verdict, self.tests)
 
-    @property
-    def published_headline(self) -> str:
-        return "-" if self.published_verdict is None else _headline(self.published_verdict, self.published)
+    def reading_headline(self, name: str) -> str:
+        """The verdict in reading ``name`` (READINGS), "-" where the claim is not read that way."""
+        if name == LIKE_FOR_LIKE:
+            return self.headline
+        if name not in self.alternatives:
+            return "-"
+        return _headline(*self.alternatives[name])
 
 
 def _headline(verdict: str, tests: list[TestResult]) -> str:
@@ -319,9 +359,11 @@ def evaluate_claims(figures: dict[str, FigureData]) -> list[ClaimResult]:
     results = []
     for claim in CLAIMS:
         tests = [evaluate_test(t, figures) for t in claim.tests]
-        published = [evaluate_test(t, figures) for t in claim.published]
-        results.append(ClaimResult(claim, combine(tests), tests, combine(published) if published else None,
-                                   published))
+        alternatives = {}
+        for reading in claim.alternatives:
+            evaluated = [evaluate_test(t, figures) for t in reading.tests]
+            alternatives[reading.name] = (combine(evaluated), evaluated)
+        results.append(ClaimResult(claim, combine(tests), tests, alternatives))
     return results
 
 
@@ -474,7 +516,7 @@ def _format_test(r: TestResult) -> str:
     estimate, poi, seeds = _estimate_columns(r)
     missing = [f"no data: {_group_missing(r.missing)}"] if r.missing else []
     comment = "; ".join(missing + r.warnings + ([r.test.note] if r.test.note else []))
-    return f"| {r.test.label} | {metric} | {estimate} | {poi} | {seeds} | **{r.verdict}** | {comment} |"
+    return f"| {_table_cell(r.test.label)} | {metric} | {estimate} | {poi} | {seeds} | **{r.verdict}** | {_table_cell(comment)} |"
 
 
 @dataclass
@@ -540,6 +582,115 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
     ]
 
 
+# The TD-loss hypothesis on Dy-Snake: the companion's DQN (Baselines deepq: Huber loss, gamma 1.0) lets Q drift
+# below any return and does not learn; the paper's DQN curve fits a DQN trained with a squared loss.
+RETURN_BOUND = -50.0  # a step costs -1 and an episode lasts at most 50 steps: no return is below -50
+SNAKE_LOSSES = ((None, "Huber"), (SQUARED, "squared"))  # (figure 6/7's variant, the TD loss it runs)
+SNAKE_TESTS: tuple[Test, ...] = (
+    Test(f"Huber: DQN final < {WORKS}", "below", "final", (("6", "plain"),), threshold=WORKS),
+    Test(f"squared: DQN final > {WORKS}", "above", "final", (("6", "plain", SQUARED),), threshold=WORKS),
+    Test("DQN final: squared > Huber", "greater", "final", (("6", "plain", SQUARED),), (("6", "plain"),)),
+    Test(f"Huber: success at 800 episodes: |DHER - DQN| < {CLOSE}", "close", 800.0, (("6", "dher"),),
+         (("6", "plain"),), threshold=CLOSE),
+    Test(f"squared: success at 800 episodes: |DHER - DQN| < {CLOSE}", "close", 800.0, (("6", "dher", SQUARED),),
+         (("6", "plain", SQUARED),), threshold=CLOSE),
+)
+
+
+def _snake_cells(figures: dict[str, FigureData]) -> list[tuple[str, str, MethodData]]:
+    """(figure id, TD loss, cell) for every Dy-Snake cell of figures 6 and 7 (fig 7's shared cells once)."""
+    out, seen = [], set()
+    for fid in ("6", "7"):
+        data = figures.get(fid)
+        for m in data.methods if data is not None else ():
+            loss = "squared" if m.settings.get("td_loss") == "squared" else "Huber"
+            key = (m.method, tuple(sorted(m.settings.items())))
+            if key not in seen:
+                seen.add(key)
+                out.append((fid, loss, m))
+    return out
+
+
+def _q_at_end(frame: pd.DataFrame, run_id: str) -> float:
+    rows = frame[frame["run_id"] == run_id]
+    if rows.empty or "q_mean" not in rows or rows["q_mean"].isna().all():
+        return math.nan
+    return float(rows.sort_values("epoch")["q_mean"].dropna().iloc[-1])
+
+
+def _snake_q_table(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[str]:
+    """Per Dy-Snake cell: each complete run's final success and its mean Q at the end (seed order)."""
+    lines = ["| cell | TD loss | seeds | final success per seed | mean Q at the end per seed | runs below -50 |",
+             "|---|---|---|---|---|---|"]
+    for _, loss, m in _snake_cells(figures):
+        done = sorted((seed, i) for i, (seed, c) in enumerate(zip(m.seeds, m.complete)) if c)
+        if not done:
+            lines.append(f"| {m.legend} | {loss} | none | - | - | - |")
+            continue
+        finals = [stats.final_score(m.matrix[i][~np.isnan(m.matrix[i])], FINAL_FRACTION) for _, i in done]
+        qs = [_q_at_end(frame, m.run_ids[i]) for _, i in done]
+        below = sum(q < RETURN_BOUND for q in qs if math.isfinite(q))
+        lines.append(f"| {m.legend} | {loss} | {', '.join(str(seed) for seed, _ in done)} | "
+                     f"{' / '.join(f'{v:.2f}' for v in finals)} | {' / '.join(f'{q:.0f}' for q in qs)} | "
+                     f"{below} of {len(qs)} |")
+    return lines
+
+
+def snake_finding(results: list[TestResult]) -> str:
+    """What the data say about the paper's DQN curve ("DQN approaches DHER around 800 episodes"), from
+    ``SNAKE_TESTS``' results (in their order)."""
+    huber_fails, squared_works, squared_better, approach_huber, approach_squared = (r.verdict for r in results)
+    if "no data" in (huber_fails, squared_works, approach_huber, approach_squared):
+        return "**No data yet.** The tests above need at least 2 complete seeds of DQN and DHER in each reading."
+    said = (f"With the companion's Huber loss DQN {_FAILS[huber_fails]}; with a squared loss it "
+            f"{_WORKS_[squared_works]}. At 800 episodes DQN is {_CLOSE_[approach_huber]} to DHER with Huber and "
+            f"{_CLOSE_[approach_squared]} with the squared loss.")
+    if huber_fails == "supported" and approach_squared == "supported" and approach_huber != "supported":
+        return ("**Yes: the paper's DQN curve fits a squared-loss DQN, not the companion's.** " + said +
+                " The loss is an unreported setting of the paper's Dy-Snake figures, as the goal view is of Figure 3's.")
+    if approach_squared == "contradicted" and approach_huber == "contradicted":
+        return "**No: neither loss gives the paper's DQN curve.** " + said
+    if approach_huber == "supported":
+        return "**No: the companion's own loss already gives the paper's DQN curve.** " + said
+    return "**Not shown.** " + said
+
+
+_FAILS = {"supported": "fails (final success below 0.5)", "contradicted": "does not fail",
+          "inconclusive": "is not shown to fail"}
+_WORKS_ = {"supported": "learns (final success above 0.5)", "contradicted": "does not learn to 0.5",
+           "inconclusive": "is not shown to learn to 0.5"}
+_CLOSE_ = {"supported": "close (within 0.1)", "contradicted": "not close", "inconclusive": "not shown to be close"}
+
+
+def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> list[str]:
+    results = [evaluate_test(t, figures) for t in SNAKE_TESTS]
+    return [
+        "## Why Dy-Snake's DQN fails",
+        "",
+        "The companion code trains every Dy-Snake method with OpenAI Baselines' deepq: a Huber TD loss (delta 1), "
+        "gamma 1.0, double Q. A step costs -1 and an episode lasts at most 50 steps, its time-limit end stored as "
+        f"terminal, so no return is below {RETURN_BOUND:.0f}. Under the Huber loss with gamma 1.0, plain DQN's "
+        "mean Q falls without bound, about 1 - 2p per target update (p: a batch's terminal fraction), because Huber "
+        "clips each terminal sample's pull at 1 however far Q has fallen; a squared loss lets it settle "
+        "(`benchmarks/snake_q_drift.py`). HER's and DHER's relabelled terminal successes bound theirs. The paper "
+        "does not say which loss its DQN curve was trained with, so both grids run every cell in both readings: "
+        "`td_loss=huber` (the default, the companion's) and `td_loss=squared`.",
+        "",
+        f"{_schedule_line(figures['6'])} Final success per run as above; mean Q is the last epoch's `q_mean` (the "
+        "online network's greedy Q, max over actions, averaged over 256 sampled transitions), against the returns' bound of "
+        f"{RETURN_BOUND:.0f}.",
+        "",
+        *_snake_q_table(frame, figures),
+        "",
+        "| test | estimate [95% CI] | P(improvement) [95% CI] | seeds | result |", "|---|---|---|---|---|",
+        *[_format_hypothesis_test(r) for r in results],
+        "",
+        f"What the data say about the paper's DQN curve (\"DQN approaches DHER around 800 episodes\"): "
+        f"{snake_finding(results)}",
+        "",
+    ]
+
+
 # What a figure's section states beside its data: findings measured by the benchmarks named in them, not
 # computed from the stored runs (their numbers change only when those benchmarks are measured again).
 FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
@@ -583,9 +734,18 @@ FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
 }
 
 
+def _table_cell(text: str) -> str:
+    """Text for a markdown table cell: a "|" in it (as in |DHER - DQN|) would end the cell."""
+    return text.replace("|", "\\|")
+
+
+def _bold(headline: str) -> str:
+    return headline if headline == "-" else f"**{headline}**"
+
+
 def _format_hypothesis_test(r: TestResult) -> str:
     estimate, poi, seeds = _estimate_columns(r)
-    return f"| {r.test.label} | {estimate} | {poi} | {seeds} | **{r.verdict}** |"
+    return f"| {_table_cell(r.test.label)} | {estimate} | {poi} | {seeds} | **{r.verdict}** |"
 
 
 def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, FigureData], claims, drawn,
@@ -636,14 +796,18 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "",
         "## Verdicts",
         "",
-        "*Like for like*: every method sees the live goal. *As published*: DDPG and DDPG+HER read the goal at reset, "
-        "as the paper's OpenAI Baselines did, beside DHER live (claims about Figure 3 only).",
+        "*Like for like*: every method sees the live goal; on Dy-Snake every DQN trains with the companion's Huber "
+        "loss, which is also how the paper's code ran. *As published*: DDPG and DDPG+HER read the goal at reset, "
+        "as the paper's OpenAI Baselines did, beside DHER live (claims about Figure 3 only). *Squared TD loss*: "
+        "every Dy-Snake cell with DQN's TD loss squared, the loss under which DQN learns the task (claims 7 and 8 "
+        "only).",
         "",
-        "| claim | like for like | as published |", "|---|---|---|",
-        *[f"| {c.claim.number}. {c.claim.text} | **{c.headline}** | "
-          f"{'-' if c.published_verdict is None else f'**{c.published_headline}**'} |" for c in claims],
+        "| claim | " + " | ".join(READINGS) + " |", "|---" * (len(READINGS) + 1) + "|",
+        *[f"| {c.claim.number}. {c.claim.text} | "
+          + " | ".join(_bold(c.reading_headline(name)) for name in READINGS) + " |" for c in claims],
         "",
         *_why_figure3(figures, hypothesis),
+        *_why_snake(frame, figures, claims),
     ]
     drawn_by_id = {d.id: d for d in drawn}
     for fid, spec in FIGURES.items():
@@ -668,7 +832,7 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
     header = ["| test | metric | estimate [95% CI] | P(improvement) [95% CI] | seeds | result | notes |",
               "|---|---|---|---|---|---|---|"]
     for c in claims:
-        like = "Like for like: " if c.published_verdict is not None else ""
+        like = "Like for like: " if c.alternatives else ""
         out += [
             f"### Claim {c.claim.number}: {c.claim.text}",
             "",
@@ -678,9 +842,10 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
             *[_format_test(r) for r in c.tests],
             "",
         ]
-        if c.published_verdict is not None:
-            out += [f"**As published: {c.published_headline}.** Reading: {c.claim.published_reading}", "",
-                    *header, *[_format_test(r) for r in c.published], ""]
+        for reading in c.claim.alternatives:
+            _, results = c.alternatives[reading.name]
+            out += [f"**{reading.name[0].upper() + reading.name[1:]}: {c.reading_headline(reading.name)}.** Reading: {reading.text}",
+                    "", *header, *[_format_test(r) for r in results], ""]
     skipped = frame.attrs.get("skipped", [])
     out += ["## Data problems", ""]
     out += [f"- skipped unreadable run: {line}" for line in skipped] or ["None: every stored run could be read."]
@@ -688,5 +853,5 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
     return "\n".join(out)
 
 
-__all__ = ["CLAIMS", "HYPOTHESIS", "Claim", "ClaimResult", "Test", "TestResult", "evaluate_claims", "write_report",
+__all__ = ["CLAIMS", "HYPOTHESIS", "READINGS", "Claim", "ClaimResult", "Reading", "Test", "TestResult", "evaluate_claims", "write_report",
            "versions", "git_commit", "hypothesis_finding", "cpu_types"]
