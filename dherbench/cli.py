@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import textwrap
 import time
 from pathlib import Path
 from typing import Annotated
@@ -70,6 +71,40 @@ def envs(as_json: bool = typer.Option(False, "--json", help="machine-readable ou
             typer.echo("\n".join(pack(meaning, width, separator="; ", indent="    ")))
 
 
+@app.command(short_help="the learning algorithms, their hyperparameters and defaults")
+def algos(as_json: bool = typer.Option(False, "--json", help="machine-readable output")) -> None:
+    """List the algorithms with every hyperparameter a run is built with (``--hp NAME=VALUE``) and its default,
+    the named choices and why each is a setting, and the run-level learner settings."""
+    from .baselines import learner
+    from .baselines.methods import algorithm_arguments
+
+    rows = []
+    for algo in ALGOS.values():
+        settings = {name: {"values": list(s.choices), "default": s.default} for name, s in learner.SETTINGS.items()} \
+            if learner.applies(algo) else {}
+        rows.append({"name": algo.name, "label": algo.label, "discrete": algo.discrete,
+                     "hyperparameters": algorithm_arguments(algo, {}),
+                     "choices": {name: {"values": list(c.values), "why": c.why} for name, c in algo.choices.items()},
+                     "learner_settings": settings})
+    if as_json:
+        typer.echo(to_json(rows))
+        return
+    width = console.width
+    for row in rows:
+        kind = "discrete actions" if row["discrete"] else "continuous actions"
+        typer.echo("\n".join(pack([row["name"], f"{row['label']}, {kind}"], width, separator="   ", hanging="  ")))
+        params = [f"{k}={v!r}" for k, v in row["hyperparameters"].items()]
+        typer.echo("\n".join(pack(params, width, indent="    ")))
+        lines = [f"{name}: {' | '.join(c['values'])} (first: the default): {c['why']}" for name, c in
+                 row["choices"].items()]
+        if row["learner_settings"]:
+            lines.append("learner settings: " + "; ".join(f"{k}={' | '.join(v['values'])} (default {v['default']})"
+                                                          for k, v in row["learner_settings"].items()))
+        for line in lines:
+            typer.echo(textwrap.fill(line, width, initial_indent="    ", subsequent_indent="      ",
+                                     break_on_hyphens=False))
+
+
 def _fail(message: str) -> None:
     """A one-line error on stderr and exit status 2; nothing stored is touched."""
     typer.echo(f"error: {message}", err=True)
@@ -103,7 +138,10 @@ def train(
     episodes_per_epoch: int = typer.Option(None, help="default: 100 (DDPG), 20 (DQN)"),
     test_episodes: int = typer.Option(None, help="default: 20 (DDPG), 10 (DQN)"),
     algo: str = typer.Option(None, help=f"one of {', '.join(ALGOS)}; default: ddpg, or dqn on dy-snake"),
-    hp: list[str] = typer.Option(None, "--hp", help="hyperparameter override NAME=VALUE (repeatable)"),
+    hp: list[str] = typer.Option(None, "--hp", help="hyperparameter override NAME=VALUE (repeatable), e.g. "
+                                 "td_loss=squared (DQN: the loss under which it learns Dy-Snake; the companion's is "
+                                 "huber) or goal_view=initial (DDPG: stock Baselines HER); `dherbench algos` lists "
+                                 "every name, default and choice"),
     env: list[str] = typer.Option(None, "--env", help="task parameter NAME=VALUE (repeatable)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
     force: bool = typer.Option(False, help="retrain even if this run is already finished"),

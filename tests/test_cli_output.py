@@ -16,7 +16,7 @@ from dherbench.experiment.train import stored_config
 from dherbench.environments import TASKS
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
-COMMANDS = ("envs", "train", "run", "sweep", "status", "plot", "report", "render")
+COMMANDS = ("envs", "algos", "train", "run", "sweep", "status", "plot", "report", "render")
 RESULTS_COMMANDS = ("train", "run", "sweep", "status", "plot", "report", "render")
 
 
@@ -50,6 +50,29 @@ def test_envs_json_is_machine_readable():
     rows = json.loads(_invoke("envs", "--json").output)
     assert [r["name"] for r in rows] == list(TASKS)
     assert rows[0]["parameters"]["velocity"] == TASKS["dy-reaching"].parameters()["velocity"]
+
+
+def test_algos_lists_every_hyperparameter_its_default_and_each_choice_within_80_columns():
+    from dherbench.baselines.methods import ALGOS, algorithm_arguments
+
+    result = _invoke("algos")
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    for algo in ALGOS.values():
+        assert any(line.startswith(algo.name + " ") for line in lines)
+        for name, value in algorithm_arguments(algo, {}).items():
+            assert f"{name}={value!r}" in result.output, (algo.name, name)
+    text = " ".join(result.output.split())
+    assert "td_loss: huber | squared (first: the default)" in text and "Dy-Snake's Q drifts" in text
+    assert "next_goal: next | current" in text and "goal_view=live | initial (default live)" in text
+
+
+def test_algos_json_is_machine_readable():
+    rows = {r["name"]: r for r in json.loads(_invoke("algos", "--json").output)}
+    assert rows["dqn"]["hyperparameters"]["td_loss"] == "huber"
+    assert rows["dqn"]["choices"]["td_loss"]["values"] == ["huber", "squared"] and not rows["dqn"]["learner_settings"]
+    assert rows["ddpg"]["learner_settings"]["goal_view"]["default"] == "live"
 
 
 def test_status_in_a_pipe_shows_whole_run_ids_and_task_names_within_80_columns(results):

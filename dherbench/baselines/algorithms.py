@@ -47,11 +47,13 @@ from stable_baselines3.common.type_aliases import RolloutReturn
 from stable_baselines3.common.utils import polyak_update
 
 from ..seam import sb3
+from . import methods
 from .flat_adam import FlatAdam
 from .normalizer import EpisodeBatchNormalizer
 
-NEXT_GOALS = ("next", "current")
-TD_LOSSES = {"huber": F.smooth_l1_loss, "squared": F.mse_loss}  # CompanionDQN(td_loss=...)
+NEXT_GOALS = methods.ALGOS["ddpg"].choices["next_goal"].values  # CompanionDDPG(next_goal=...)
+# CompanionDQN(td_loss=...): each of methods.TD_LOSSES, the registry's names, and its loss function
+TD_LOSSES = dict(zip(methods.TD_LOSSES, (F.smooth_l1_loss, F.mse_loss), strict=True))
 
 
 class ModeCachedMultiInputPolicy(MultiInputPolicy):

@@ -122,6 +122,18 @@ def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, d
 
 
 @dataclass(frozen=True)
+class Choice:
+    """An algorithm argument that takes one of a few named values, and why it is a setting at all."""
+
+    values: tuple[str, ...]  # the first is the default
+    why: str
+
+
+# DQN's TD loss (algorithms.CompanionDQN maps each to its function)
+TD_LOSSES = ("huber", "squared")
+
+
+@dataclass(frozen=True)
 class AlgoSpec:
     """An SB3 class with its hyperparameters and the epoch schedule it trains on.
 
@@ -144,6 +156,8 @@ class AlgoSpec:
     cycle_per_episode: bool = True
     # `--smoke`: a schedule of seconds that still runs every code path (updates included)
     smoke: dict = field(default_factory=lambda: {"epochs": 2, "episodes_per_epoch": 4, "test_episodes": 2})
+    # arguments with named values (checked when a run is resolved, listed by `dherbench algos`)
+    choices: dict[str, Choice] = field(default_factory=dict)
 
     @cached_property
     def cls(self) -> type:
@@ -170,7 +184,10 @@ ALGOS: dict[str, AlgoSpec] = {
     a.name: a
     for a in (
         AlgoSpec("ddpg", "DDPG", "dherbench.baselines.algorithms:StatsCompanionDDPG", False,
-                 dict(_CONTINUOUS, random_eps=0.3, action_l2=1.0, clip_return=True), noise_std=0.2),
+                 dict(_CONTINUOUS, random_eps=0.3, action_l2=1.0, clip_return=True), noise_std=0.2,
+                 choices={"next_goal": Choice(("next", "current"),
+                                              "the goal the critic's target gives s_{t+1}: g_{t+1} (the paper's "
+                                              "Algorithm 1) or g_t (the companion code's DDPG)")}),
         AlgoSpec("td3", "TD3", "dherbench.baselines.algorithms:StatsTD3", False, dict(_CONTINUOUS), noise_std=0.2),
         AlgoSpec("sac", "SAC", "dherbench.baselines.algorithms:StatsSAC", False, dict(_CONTINUOUS)),
         AlgoSpec(
@@ -188,6 +205,10 @@ ALGOS: dict[str, AlgoSpec] = {
             n_envs=1, episodes_per_epoch=20, test_episodes=10, epochs=200, normalizer=None, cycle_per_episode=False,  # 200 x 20 x 50 = 200k steps
             smoke={"epochs": 2, "episodes_per_epoch": 10, "test_episodes": 2,
                    "hyperparameters": {"learning_starts": 100}},
+            choices={"td_loss": Choice(TD_LOSSES,
+                                       "the TD loss: huber is Baselines deepq's, the companion's, under which "
+                                       "Dy-Snake's Q drifts below every return (gamma 1.0) and DQN does not "
+                                       "learn; squared is the loss under which it does (the paper does not say)")},
         ),
     )
 }
@@ -223,6 +244,9 @@ def check_overrides(method: Method, algo: AlgoSpec, hyperparameters: dict) -> No
         raise ValueError(f"unknown hyperparameter {', '.join(unknown)} for algo {algo.name}; choose from "
                          f"{', '.join(valid)}, a learner setting ({', '.join(learner.SETTINGS)}), "
                          f"or replay.NAME for a replay buffer option")
+    for name, choice in algo.choices.items():
+        if name in algo_overrides and algo_overrides[name] not in choice.values:
+            raise ValueError(f"unknown {name} {algo_overrides[name]!r}; choose one of {', '.join(choice.values)}")
 
 
 def get_method(name: str) -> Method:

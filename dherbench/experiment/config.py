@@ -230,7 +230,7 @@ class StoredRun:
 # Settings added with a default that computes exactly what the code computed before they existed
 # (a test of the change holds each equivalence): hashed only where a run departs from that default,
 # so adding one keeps every stored run's id; the effective configuration records them either way.
-# (section, key, setting, the default): e.g. DQN's td_loss (0.4.0), "huber" as before.
+# (section, key, setting, the default): e.g. DQN's td_loss (after 0.3.0), "huber" as before.
 HASHED_OFF_DEFAULT_ONLY = (
     ("algorithm", "arguments", "td_loss", "huber"),
 )
