@@ -1,7 +1,9 @@
-"""Rewrite README.md's "Results so far" table (final success per seed of each goalview cell) from stored runs.
+"""Rewrite README.md's "Results so far" tables (final success per seed of each cell) from stored runs.
 
-REPORT.md gives each cell's mean with its interval; the README shows the seeds themselves, so that a reader sees
-an all-or-nothing cell (plain DDPG) as such. Only complete runs count, as in the report.
+Two tables: Figure 3's goalview cells (each baseline live and as published, beside DHER) and Dy-Snake's
+cells of figures 6 and 7 (each with the companion's Huber TD loss and with the squared one). REPORT.md gives
+each cell's mean with its interval; the README shows the seeds themselves, so that a reader sees an
+all-or-nothing cell (plain DDPG) as such. Only complete runs count, as in the report.
 
     python benchmarks/readme_results_table.py [--results results] [--readme README.md]
 """
@@ -15,12 +17,25 @@ from pathlib import Path
 from dherbench.analysis import FIGURES, load
 from dherbench.analysis.figures import figure_data
 from dherbench.analysis.report import cell_scores
+from dherbench.baselines.methods import METHODS
 from dherbench.environments.registry import get_task
 
 CELLS = (("plain", None), ("plain", "published"), ("her", None), ("her", "published"), ("dher", None))
 HEADER = ("| task | DDPG live | DDPG as published | DDPG+HER live | DDPG+HER as published | DHER |\n"
           "|---|---|---|---|---|---|\n")
 COUNT = re.compile(r"\*\*What the finished runs show\*\* \(\d+ of")
+# Dy-Snake: (figure, method, the variant with the Huber loss, the variant with the squared loss, the row's name)
+SNAKE_CELLS = (("6", "plain", None, "squared", None), ("6", "her", None, "squared", None),
+               ("6", "dense", None, "squared", None), ("6", "dense2", None, "squared", None),
+               ("6", "dher", None, "squared", "DHER (companion assembly)"),
+               ("6", "dher", "algorithm1", "algorithm1_squared", "DHER (Algorithm 1 assembly)"),
+               ("7", "herplus", None, "squared", None))
+SNAKE_HEADER = "| Dy-Snake cell | Huber loss (the companion's) | squared TD loss |\n|---|---|---|\n"
+SNAKE_COUNT = re.compile(r"\*\*What the finished Dy-Snake runs show\*\* \(\d+ of")
+
+
+def _seeds(scores) -> str:
+    return " / ".join(f"{s:.2f}" for s in scores) or "to run"
 
 
 def table_rows(results: Path) -> tuple[list[str], int]:
@@ -33,9 +48,30 @@ def table_rows(results: Path) -> tuple[list[str], int]:
         for method, variant in CELLS:
             scores = cell_scores(data, method, "final", variant)
             runs += len(scores)
-            cells.append(" / ".join(f"{s:.2f}" for s in scores) or "to run")
+            cells.append(_seeds(scores))
         rows.append(f"| {get_task(FIGURES[figure_id].task).paper_name} | " + " | ".join(cells) + " |")
     return rows, runs
+
+
+def snake_rows(results: Path) -> tuple[list[str], int]:
+    """One row per Dy-Snake cell: its complete runs' final success with each TD loss, seed order."""
+    frame = load(results)
+    data = {fid: figure_data(frame, FIGURES[fid]) for fid in ("6", "7")}
+    rows, runs = [], 0
+    for figure_id, method, huber, squared, name in SNAKE_CELLS:
+        cells = []
+        for variant in (huber, squared):
+            scores = cell_scores(data[figure_id], method, "final", variant)
+            runs += len(scores)
+            cells.append(_seeds(scores))
+        rows.append(f"| {name or METHODS[method].legend('dqn')} | " + " | ".join(cells) + " |")
+    return rows, runs
+
+
+def _replace(text: str, header: str, count: re.Pattern, marker: str, rows: list[str], runs: int) -> str:
+    start = text.index(header) + len(header)
+    end = text.index("\n\n", start)
+    return count.sub(f"{marker} ({runs} of", text[:start] + "\n".join(rows) + text[end:])
 
 
 def main() -> None:
@@ -43,14 +79,16 @@ def main() -> None:
     parser.add_argument("--results", type=Path, default=Path("results"))
     parser.add_argument("--readme", type=Path, default=Path("README.md"))
     args = parser.parse_args()
-    rows, runs = table_rows(args.results)
     text = args.readme.read_text()
-    start = text.index(HEADER) + len(HEADER)
-    end = text.index("\n\n", start)
-    text = COUNT.sub(f"**What the finished runs show** ({runs} of", text[:start] + "\n".join(rows) + text[end:])
+    rows, runs = table_rows(args.results)
+    text = _replace(text, HEADER, COUNT, "**What the finished runs show**", rows, runs)
+    snake, snake_runs = snake_rows(args.results)
+    text = _replace(text, SNAKE_HEADER, SNAKE_COUNT, "**What the finished Dy-Snake runs show**", snake, snake_runs)
     args.readme.write_text(text)
-    print(f"{runs} complete runs")
+    print(f"Figure 3: {runs} complete runs")
     print("\n".join(rows))
+    print(f"Dy-Snake: {snake_runs} complete runs")
+    print("\n".join(snake))
 
 
 if __name__ == "__main__":
