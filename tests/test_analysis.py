@@ -22,7 +22,7 @@ EPOCHS = 10
 
 
 def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None,
-              test_episodes=None, hyperparameters=(), env_kwargs=()):
+              test_episodes=None, hyperparameters=(), env_kwargs=(), q_mean=-1.0):
     """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve``."""
     config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
                        episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
@@ -35,7 +35,7 @@ def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, epi
         "velocity": float(config.velocity), "seed": seed, "epoch": e, "episodes": (e + 1) * config.episodes_per_epoch,
         "env_steps": (e + 1) * config.episodes_per_epoch * 50, "updates": e, "train_success_rate": float(s),
         "test_success_rate": float(s), "test_final_success_rate": float(s), "test_final_distance": 0.1,
-        "critic_loss": 0.0, "actor_loss": 0.0, "q_mean": -1.0, "dher_matches": 0, "dher_matches_found": 0,
+        "critic_loss": 0.0, "actor_loss": 0.0, "q_mean": float(q_mean), "dher_matches": 0, "dher_matches_found": 0,
         "dher_assembled_fraction": 0.0, "train_s": 1.0, "wall_s": 1.0, "n_envs": 2, "checkpoint_s": 0.0,
     } for e, s in enumerate(curve)]
     store.write_metrics(folder / store.METRICS, rows)
@@ -449,6 +449,37 @@ def test_snake_figures_draw_one_line_style_per_td_loss_and_say_so(tmp_path, monk
     labels = [line.get_label() for line in ax.get_lines()]
     assert any(label.startswith("DQN (squared loss)") for label in labels)
     assert any(label.startswith("DHER (Algorithm 1 assembly, squared loss)") for label in labels)
+
+
+def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(tmp_path):
+    """Huber DQN flat at 0.05 with Q at -300, squared DQN rising to DHER's level by 800 episodes: the section
+    lists each run's final Q against -50 and says the paper's curve fits the squared loss."""
+    from dherbench.analysis.report import SNAKE_TESTS, evaluate_test, snake_finding
+
+    squared = {"td_loss": "squared"}
+    n = 50  # epochs of 20 episodes: 1,000 episodes
+    for seed in range(3):
+        write_run(tmp_path, "dy-snake", "plain", seed, np.full(n, 0.05), epochs=n, q_mean=-300 - seed)
+        write_run(tmp_path, "dy-snake", "plain", seed, rising(0.95, 8.0, seed, n=n), epochs=n,
+                  hyperparameters=squared, q_mean=-20)
+        for hyper in ({}, squared):
+            write_run(tmp_path, "dy-snake", "dher", seed, rising(0.95, 6.0, seed, n=n), epochs=n,
+                      hyperparameters=hyper, q_mean=-10)
+    frame = load(tmp_path)
+    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task}
+    results = [evaluate_test(t, figures) for t in SNAKE_TESTS]
+    assert [r.verdict for r in results] == ["supported", "supported", "supported", "contradicted", "supported"]
+    assert snake_finding(results).startswith("**Yes: the paper's DQN curve fits a squared-loss DQN")
+    text = write_report(tmp_path).path.read_text()
+    section = text.split("## Why Dy-Snake's DQN fails", 1)[1].split("\n## ", 1)[0]
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in section.splitlines() if line.startswith("| DQN")}
+    assert "| Huber | 0, 1, 2 | 0.05 / 0.05 / 0.05 | -300 / -301 / -302 | 3 of 3 |" in rows["DQN (Huber loss)"]
+    assert rows["DQN (squared loss)"].endswith("| -20 / -20 / -20 | 0 of 3 |")
+    assert "**Yes: the paper's DQN curve fits a squared-loss DQN" in section
+    # claims 7 and 8 get a verdict in the squared reading too (claim 8's cells are missing: no data)
+    verdicts = {c.claim.number: c for c in evaluate_claims(figures)}
+    assert verdicts[7].reading_headline("squared TD loss").startswith("inconclusive (no data")
+    assert verdicts[3].reading_headline("squared TD loss") == "-"
 
 
 def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says_so(tmp_path):

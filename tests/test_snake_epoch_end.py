@@ -128,4 +128,5 @@ def test_the_report_states_the_dy_snake_findings_in_figure_6s_section(tmp_path):
     text = write_report(tmp_path / "empty").path.read_text()
     section = text.split("## Figure 6: Dy-Snake", 1)[1].split("\n## ", 1)[0]
     assert FIGURE_FINDINGS["6"] and all(paragraph in section for paragraph in FIGURE_FINDINGS["6"])
-    assert "Why plain DQN fails here" not in text.replace(section, "")
+    assert "How plain DQN's Q was found to drift" not in text.replace(section, "")
+    assert "## Why Dy-Snake's DQN fails" in text.split("## Figure 6: Dy-Snake", 1)[0]  # the section it points up to

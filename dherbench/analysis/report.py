@@ -704,20 +704,13 @@ FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
         "figure's grid does not run.",
     ),
     "6": (
-        "**Why plain DQN fails here.** Its Q leaves the returns' bounds: a step costs -1 and an episode "
-        "lasts at most 50 steps, its time-limit end stored as terminal, so no return is below -50, yet plain DQN's "
-        "mean Q falls about 1 per target update, past -50 within 30 epochs, while DQN+HER's and DHER's stay bounded. "
-        "The update's targets are computed as intended (terminal flags at catches and time limits, next "
-        "observations at episode ends, the double-Q target, target updates every 500 steps); the drift comes from "
-        "the Huber loss (OpenAI Baselines' deepq, which the companion code trains with, has it too) with gamma 1.0 "
-        "and an observation that does not tell how many steps are left. A non-terminal target sits about 1 below "
-        "Q, a terminal one at -1, and Huber clips each terminal sample's pull at 1 however far Q has fallen, so Q "
-        "falls by 1 - 2p per target update (p, the batch's terminal fraction, is about 0.02; measured: -0.96). "
-        "A squared loss lets Q settle near -1/p (-47 after 60 epochs), and the steps left in the observation stop "
-        "it at -25; HER's and DHER's relabelled terminal successes are what bound theirs. Bounding Q alone does "
-        "not make DQN learn within 600 episodes; over 1,200 (one seed each) the squared loss reached a test "
-        "success of 0.27 in its last 10 epochs and Huber 0.05. Measurements: `benchmarks/README.md`, \"Why plain DQN's Q on "
-        "Dy-Snake leaves the returns' bounds\" (`benchmarks/snake_q_drift.py`).",
+        "**How plain DQN's Q was found to drift** (the mechanism is in \"Why Dy-Snake's DQN fails\" above). "
+        "`benchmarks/snake_q_drift.py` recorded the update's own targets: they are computed as intended (terminal "
+        "flags at catches and time limits, next observations at episode ends, the double-Q target, target updates "
+        "every 500 steps), and under the Huber loss Q falls by 1 - 2p per target update (p, the batch's terminal "
+        "fraction, is about 0.02; measured: -0.96). A squared loss let Q settle near -1/p (-47 after 60 epochs), "
+        "and the steps left in the observation stop it at -25. Measurements: `benchmarks/README.md`, \"Why plain "
+        "DQN's Q on Dy-Snake leaves the returns' bounds\".",
         "**The epoch-end fix (protocol 2).** Before 0.3.0 every Dy-Snake epoch dropped its last step, a terminal "
         "one, from the replay buffer (the train loop stopped from a callback that stable-baselines3 asks before "
         "storing the step). Runs made before the fix were moved out of the reference results "
