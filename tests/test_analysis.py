@@ -473,7 +473,7 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
     text = write_report(tmp_path).path.read_text()
     section = text.split("## Why Dy-Snake's DQN fails", 1)[1].split("\n## ", 1)[0]
     rows = {line.split(" | ")[0].lstrip("| "): line for line in section.splitlines() if line.startswith("| DQN")}
-    assert "| Huber | 0, 1, 2 | 0.05 / 0.05 / 0.05 | -300 / -301 / -302 | 3 of 3 |" in rows["DQN (Huber loss)"]
+    assert "| 0, 1, 2 | 0.05 / 0.05 / 0.05 | -300 / -301 / -302 | 3 of 3 |" in rows["DQN (Huber loss)"]
     assert rows["DQN (squared loss)"].endswith("| -20 / -20 / -20 | 0 of 3 |")
     assert "**Yes: the paper's DQN curve fits a squared-loss DQN" in section
     # claims 7 and 8 get a verdict in the squared reading too (claim 8's cells are missing: no data)

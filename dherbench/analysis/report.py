@@ -584,7 +584,7 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
 
 # The TD-loss hypothesis on Dy-Snake: the companion's DQN (Baselines deepq: Huber loss, gamma 1.0) lets Q drift
 # below any return and does not learn; the paper's DQN curve fits a DQN trained with a squared loss.
-RETURN_BOUND = -50.0  # a step costs -1 and an episode lasts at most 50 steps: no return is below -50
+RETURN_BOUND = -50.0  # a step costs -1 and an episode lasts at most 50 steps: every return is in [-50, 0]
 SNAKE_LOSSES = ((None, "Huber"), (SQUARED, "squared"))  # (figure 6/7's variant, the TD loss it runs)
 SNAKE_TESTS: tuple[Test, ...] = (
     Test(f"Huber: DQN final < {WORKS}", "below", "final", (("6", "plain"),), threshold=WORKS),
@@ -597,17 +597,16 @@ SNAKE_TESTS: tuple[Test, ...] = (
 )
 
 
-def _snake_cells(figures: dict[str, FigureData]) -> list[tuple[str, str, MethodData]]:
-    """(figure id, TD loss, cell) for every Dy-Snake cell of figures 6 and 7 (fig 7's shared cells once)."""
+def _snake_cells(figures: dict[str, FigureData]) -> list[MethodData]:
+    """Every Dy-Snake cell of figures 6 and 7 (the cells figure 7 shares with figure 6 once)."""
     out, seen = [], set()
     for fid in ("6", "7"):
         data = figures.get(fid)
         for m in data.methods if data is not None else ():
-            loss = "squared" if m.settings.get("td_loss") == "squared" else "Huber"
             key = (m.method, tuple(sorted(m.settings.items())))
             if key not in seen:
                 seen.add(key)
-                out.append((fid, loss, m))
+                out.append(m)
     return out
 
 
@@ -620,19 +619,19 @@ def _q_at_end(frame: pd.DataFrame, run_id: str) -> float:
 
 def _snake_q_table(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[str]:
     """Per Dy-Snake cell: each complete run's final success and its mean Q at the end (seed order)."""
-    lines = ["| cell | TD loss | seeds | final success per seed | mean Q at the end per seed | runs below -50 |",
-             "|---|---|---|---|---|---|"]
-    for _, loss, m in _snake_cells(figures):
+    lines = ["| cell | seeds | final success per seed | mean Q at the end per seed | runs outside [-50, 0] |",
+             "|---|---|---|---|---|"]
+    for m in _snake_cells(figures):
         done = sorted((seed, i) for i, (seed, c) in enumerate(zip(m.seeds, m.complete)) if c)
         if not done:
-            lines.append(f"| {m.legend} | {loss} | none | - | - | - |")
+            lines.append(f"| {m.legend} | none | - | - | - |")
             continue
         finals = [stats.final_score(m.matrix[i][~np.isnan(m.matrix[i])], FINAL_FRACTION) for _, i in done]
         qs = [_q_at_end(frame, m.run_ids[i]) for _, i in done]
-        below = sum(q < RETURN_BOUND for q in qs if math.isfinite(q))
-        lines.append(f"| {m.legend} | {loss} | {', '.join(str(seed) for seed, _ in done)} | "
+        outside = sum(not RETURN_BOUND <= q <= 0.0 for q in qs if math.isfinite(q))
+        lines.append(f"| {m.legend} | {', '.join(str(seed) for seed, _ in done)} | "
                      f"{' / '.join(f'{v:.2f}' for v in finals)} | {' / '.join(f'{q:.0f}' for q in qs)} | "
-                     f"{below} of {len(qs)} |")
+                     f"{outside} of {len(qs)} |")
     return lines
 
 
@@ -677,8 +676,8 @@ def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> l
         "`td_loss=huber` (the default, the companion's) and `td_loss=squared`.",
         "",
         f"{_schedule_line(figures['6'])} Final success per run as above; mean Q is the last epoch's `q_mean` (the "
-        "online network's greedy Q, max over actions, averaged over 256 sampled transitions), against the returns' bound of "
-        f"{RETURN_BOUND:.0f}.",
+        "online network's greedy Q, max over actions, averaged over 256 sampled transitions). Every return lies in "
+        f"[{RETURN_BOUND:.0f}, 0], so a mean Q outside it is an error of the critic, not a value.",
         "",
         *_snake_q_table(frame, figures),
         "",
