@@ -687,6 +687,9 @@ def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> l
         f"What the data say about the paper's DQN curve (\"DQN approaches DHER around 800 episodes\"): "
         f"{snake_finding(results)}",
         "",
+        "These runs use the paper's 30 x 40 grid. Figure 6's section gives what the companion code's 20 x 20 grid "
+        "changes (a benchmark, 1,000 episodes): there a squared-loss DQN learns.",
+        "",
     ]
 
 
@@ -722,6 +725,12 @@ FIGURE_FINDINGS: dict[str, tuple[str, ...]] = {
         "On either grid plain DQN's Q falls below -50 and it stays at a random policy's level; the smaller grid "
         "makes HER and DHER easier. Neither gives the paper's \"DQN better than DQN+HER\". Runs and table: "
         "`benchmarks/results/snake-geometry-1000-episodes/` (`benchmarks/snake_geometry.py`).",
+        "**With a squared TD loss the geometry decides whether DQN learns.** The same 1,000 episodes, DQN with "
+        "`td_loss=squared`, seeds 0 / 1: on the companion's 20 x 20 grid final success 0.74 / 1.00 (Q settles at "
+        "-34 / -19), on the paper's 30 x 40 grid 0.18 / 0.06 (Q bounded at -40 / -45, the policy near a random "
+        "one's). The paper's \"DQN approaches DHER around 800 episodes\" fits a squared-loss DQN on the companion "
+        "code's grid, not on the grid its text describes, which is the one this figure's grids run. Runs: the same "
+        "folder (`benchmarks/snake_geometry.py run --methods plain --losses squared`).",
     ),
 }
 
