@@ -449,6 +449,11 @@ def test_snake_figures_draw_one_line_style_per_td_loss_and_say_so(tmp_path, monk
     labels = [line.get_label() for line in ax.get_lines()]
     assert any(label.startswith("DQN (squared loss)") for label in labels)
     assert any(label.startswith("DHER (Algorithm 1 assembly, squared loss)") for label in labels)
+    # twelve cells: the legend stands beside the axes, not over the curves
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(ax.figure).get_renderer()
+    assert ax.get_legend().get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
 
 
 def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(tmp_path):

@@ -58,6 +58,7 @@ VARIANT_LINESTYLES = ((0, (6, 2)), (0, (2, 2)), (0, (8, 2, 2, 2)))
 # A ``line_by`` figure's line styles, one per value of its setting, with their names for the caption.
 LINE_BY_STYLES = (("-", "solid"), ((0, (5, 2)), "dashed"), ((0, (1, 1.5)), "dotted"))
 MARKERS_PER_CURVE = 8
+LEGEND_INSIDE_MAX = 8  # a curve figure with more cells than this draws its legend beside the axes
 MIN_SEEDS_FOR_CI = 3  # below this a bootstrap "95% CI" is only the seeds' range, and is labelled so
 FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epochs (at least its last)
 
@@ -410,7 +411,9 @@ def line_by_note(spec: FigureSpec) -> str:
 def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None:
     window = check_smooth(data.spec.smooth if smooth is None else smooth)
     plt = _figure()
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=100)
+    # many curves (Dy-Snake's 12: six cells in two losses): the legend goes beside the axes, not over the curves
+    outside = len(data.methods) > LEGEND_INSIDE_MAX
+    fig, ax = plt.subplots(figsize=(10.0 if outside else 6.4, 4.6), dpi=100)
     title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
     ax.set_title(title, fontsize=11)
     ax.set_xlabel(_x_label(data))
@@ -438,13 +441,16 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
         from matplotlib.ticker import MaxNLocator
 
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    if not data.empty:
+    if not data.empty and outside:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85, borderaxespad=0.0)
+    elif not data.empty:
         ax.legend(loc="best", fontsize=8, framealpha=0.85)
     note = _footnote([_smoothing_note(data, window), line_by_note(data.spec), data.summary()] + data.notes)
     lines = note.count("\n") + 1 if note else 0
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
-    fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.12 + 0.03 * lines)
+    fig.subplots_adjust(left=0.07 if outside else 0.11, right=0.62 if outside else 0.97, top=0.92,
+                        bottom=0.12 + 0.03 * lines)
     try:
         _save(fig, path)
     finally:
