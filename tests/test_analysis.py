@@ -478,8 +478,11 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
     text = write_report(tmp_path).path.read_text()
     section = text.split("## Why Dy-Snake's DQN fails", 1)[1].split("\n## ", 1)[0]
     rows = {line.split(" | ")[0].lstrip("| "): line for line in section.splitlines() if line.startswith("| DQN")}
-    assert "| 0, 1, 2 | 0.05 / 0.05 / 0.05 | -300 / -301 / -302 | 3 of 3 |" in rows["DQN (Huber loss)"]
-    assert rows["DQN (squared loss)"].endswith("| -20 / -20 / -20 | 0 of 3 |")
+    assert "| 0, 1, 2 | 0.05 / 0.05 / 0.05 | -300 / -301 / -302 | [-50, 0] | 3 of 3 |" in rows["DQN (Huber loss)"]
+    assert rows["DQN (squared loss)"].endswith("| -20 / -20 / -20 | [-50, 0] | 0 of 3 |")
+    # a dense reward's returns reach -L1 distance x 50 steps: its range, not the sparse one, decides
+    assert rows["DQN (dense) (Huber loss)"].endswith("| none | - | - | [-3400, 0] | - |")
+    assert rows["DQN (dense-2) (Huber loss)"].endswith("| [-3400, 1] | - |")
     assert "**Yes: the paper's DQN curve fits a squared-loss DQN" in section
     # claims 7 and 8 get a verdict in the squared reading too (claim 8's cells are missing: no data)
     verdicts = {c.claim.number: c for c in evaluate_claims(figures)}

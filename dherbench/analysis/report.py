@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..environments import get_task
 from ..experiment import provenance, store
 from ..baselines.methods import METHODS
 from . import stats
@@ -584,7 +585,20 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
 
 # The TD-loss hypothesis on Dy-Snake: the companion's DQN (Baselines deepq: Huber loss, gamma 1.0) lets Q drift
 # below any return and does not learn; the paper's DQN curve fits a DQN trained with a squared loss.
-RETURN_BOUND = -50.0  # a step costs -1 and an episode lasts at most 50 steps: every return is in [-50, 0]
+def return_bounds(reward_type: str) -> tuple[float, float]:
+    """The range every return of Dy-Snake (its default grid, as the grids run it) lies in, per reward type.
+
+    Sparse: -1 a step for at most ``horizon`` steps, 0 at the catch: [-horizon, 0]. Dense: -L1 distance a step,
+    at most (width - 1) + (height - 1) cells: [-horizon * that, 0]; dense-2 adds 1 at the catch.
+    """
+    parameters = get_task("dy-snake").parameters()
+    horizon, far = parameters["horizon"], parameters["width"] + parameters["height"] - 2
+    if reward_type == "sparse":
+        return -float(horizon), 0.0
+    return -float(horizon * far), 1.0 if reward_type == "dense2" else 0.0
+
+
+RETURN_BOUND = return_bounds("sparse")[0]  # -50: a step costs -1 and an episode lasts at most 50 steps
 SNAKE_LOSSES = ((None, "Huber"), (SQUARED, "squared"))  # (figure 6/7's variant, the TD loss it runs)
 SNAKE_TESTS: tuple[Test, ...] = (
     Test(f"Huber: DQN final < {WORKS}", "below", "final", (("6", "plain"),), threshold=WORKS),
@@ -619,19 +633,20 @@ def _q_at_end(frame: pd.DataFrame, run_id: str) -> float:
 
 def _snake_q_table(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[str]:
     """Per Dy-Snake cell: each complete run's final success and its mean Q at the end (seed order)."""
-    lines = ["| cell | seeds | final success per seed | mean Q at the end per seed | runs outside [-50, 0] |",
-             "|---|---|---|---|---|"]
+    lines = ["| cell | seeds | final success per seed | mean Q at the end per seed | returns lie in | "
+             "runs with mean Q outside |", "|---|---|---|---|---|---|"]
     for m in _snake_cells(figures):
+        low, high = return_bounds(METHODS[m.method].reward_type)
         done = sorted((seed, i) for i, (seed, c) in enumerate(zip(m.seeds, m.complete)) if c)
         if not done:
-            lines.append(f"| {m.legend} | none | - | - | - |")
+            lines.append(f"| {m.legend} | none | - | - | [{low:.0f}, {high:.0f}] | - |")
             continue
         finals = [stats.final_score(m.matrix[i][~np.isnan(m.matrix[i])], FINAL_FRACTION) for _, i in done]
         qs = [_q_at_end(frame, m.run_ids[i]) for _, i in done]
-        outside = sum(not RETURN_BOUND <= q <= 0.0 for q in qs if math.isfinite(q))
+        outside = sum(not low <= q <= high for q in qs if math.isfinite(q))
         lines.append(f"| {m.legend} | {', '.join(str(seed) for seed, _ in done)} | "
                      f"{' / '.join(f'{v:.2f}' for v in finals)} | {' / '.join(f'{q:.0f}' for q in qs)} | "
-                     f"{outside} of {len(qs)} |")
+                     f"[{low:.0f}, {high:.0f}] | {outside} of {len(qs)} |")
     return lines
 
 
@@ -677,7 +692,10 @@ def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> l
         "",
         f"{_schedule_line(figures['6'])} Final success per run as above; mean Q is the last epoch's `q_mean` (the "
         "online network's greedy Q, max over actions, averaged over 256 sampled transitions). Every return lies in "
-        f"[{RETURN_BOUND:.0f}, 0], so a mean Q outside it is an error of the critic, not a value.",
+        f"[{RETURN_BOUND:.0f}, 0] under the sparse reward, and in [{return_bounds('dense')[0]:.0f}, 0] under the "
+        f"dense one (-L1 distance a step, at most {return_bounds('dense')[0] / RETURN_BOUND:.0f} cells on the "
+        "30 x 40 grid; dense-2 adds 1 at the catch), so a "
+        "mean Q outside its range is an error of the critic, not a value.",
         "",
         *_snake_q_table(frame, figures),
         "",
