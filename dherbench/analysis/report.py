@@ -818,7 +818,7 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "*Like for like*: every method sees the live goal; on Dy-Snake every DQN trains with the companion's Huber "
         "loss, which is also how the paper's code ran. *As published*: DDPG and DDPG+HER read the goal at reset, "
         "as the paper's OpenAI Baselines did, beside DHER live (claims about Figure 3 only). *Squared TD loss*: "
-        "every Dy-Snake cell with DQN's TD loss squared, the loss under which DQN learns the task (claims 7 and 8 "
+        "every Dy-Snake cell with DQN's TD loss squared, which keeps Q bounded (claims 7 and 8 "
         "only).",
         "",
         "| claim | " + " | ".join(READINGS) + " |", "|---" * (len(READINGS) + 1) + "|",

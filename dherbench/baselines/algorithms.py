@@ -26,9 +26,10 @@ from stock SB3 is changed; everything else is SB3's own code path:
   TD loss: ``"huber"`` (default; Baselines deepq's, delta 1, which the
   companion trains with, and SB3's) or ``"squared"`` (the mean squared TD
   error). Under the companion's gamma 1.0 the Huber loss lets Dy-Snake's Q
-  drift down without bound and DQN does not learn the task; with the squared
-  loss it does (``benchmarks/snake_q_drift.py``, issue 28). The paper does not
-  say which loss its DQN curve was trained with.
+  drift down without bound and DQN does not learn the task; the squared loss
+  keeps Q bounded (``benchmarks/snake_q_drift.py``), and on the companion's
+  20 x 20 grid DQN then learns (``benchmarks/snake_geometry.py``). The paper
+  does not say which loss its DQN curve was trained with.
 - ``StopsBetweenRollouts``: lets the train loop end ``learn`` after a given
   episode, once its last transition is stored and trained on (SB3's own way,
   a callback's ``on_step`` returning False, drops the transition it has seen).

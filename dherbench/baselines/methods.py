@@ -194,8 +194,8 @@ ALGOS: dict[str, AlgoSpec] = {
             "dqn", "DQN", "dherbench.baselines.algorithms:StatsCompanionDQN", True,
             # gamma 1.0 and double_q: OpenAI Baselines deepq's defaults, which the companion's
             # train_dysnake.py keeps (REFERENCE.md); SB3's own DQN: gamma 0.99, no double Q.
-            # td_loss "huber": deepq's TD loss (and SB3's); "squared" is the loss under which DQN
-            # learns Dy-Snake (algorithms.CompanionDQN; the paper does not say which it used).
+            # td_loss "huber": deepq's TD loss (and SB3's); "squared" keeps Dy-Snake's Q bounded
+            # (algorithms.CompanionDQN; the paper does not say which it used).
             dict(
                 learning_rate=1e-3, buffer_size=50_000, batch_size=32, gamma=1.0, double_q=True, td_loss="huber",
                 exploration_fraction=0.1, exploration_final_eps=0.02, planned_total_steps=200_000,
@@ -208,7 +208,8 @@ ALGOS: dict[str, AlgoSpec] = {
             choices={"td_loss": Choice(TD_LOSSES,
                                        "the TD loss: huber is Baselines deepq's, the companion's, under which "
                                        "Dy-Snake's Q drifts below every return (gamma 1.0) and DQN does not "
-                                       "learn; squared is the loss under which it does (the paper does not say)")},
+                                       "learn; squared keeps Q bounded, and on the companion's 20 x 20 grid DQN "
+                                       "then learns (the paper does not say which it used)")},
         ),
     )
 }
