@@ -36,7 +36,7 @@ NOT_EXPRESSED = {
              "next_goal": "next_goal"},
     "td3": {},
     "sac": {},
-    "dqn": {"double_q": "double Q-learning", "planned_total_steps": "planned_total_steps"},
+    "dqn": {"double_q": "double Q-learning", "planned_total_steps": "planned_total_steps", "td_loss": "td_loss"},
 }
 
 

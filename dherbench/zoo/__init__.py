@@ -36,7 +36,9 @@ with the zoo's loop, so it does not reproduce:
 - the companion code's DQN (``CompanionDQN``): double Q-learning; the
   exploration schedule spans ``n_timesteps``, which is what
   ``planned_total_steps`` gives, but the zoo counts steps where a Dy-Snake
-  epoch counts episodes (20 per epoch, ending early on a catch);
+  epoch counts episodes (20 per epoch, ending early on a catch); the TD loss
+  (``td_loss``: SB3's DQN has the Huber loss, as the default ``huber`` does;
+  ``td_loss=squared`` has no zoo entry);
 - the epochs: each epoch's envs reseeded, then test episodes whose success is
   any step's (the paper's rule); the zoo's ``EvalCallback`` (``--eval-freq``,
   ``--eval-episodes``) counts the last step's ``is_success`` instead;
