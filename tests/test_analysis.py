@@ -470,8 +470,16 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
         for hyper in ({}, squared):
             write_run(tmp_path, "dy-snake", "dher", seed, rising(0.95, 6.0, seed, n=n), epochs=n,
                       hyperparameters=hyper, q_mean=-10)
+    for seed in range(2):  # dense and dense-2 alike with Huber, apart with the squared loss
+        write_run(tmp_path, "dy-snake", "dense", seed, np.full(n, 0.1), epochs=n)
+        write_run(tmp_path, "dy-snake", "dense2", seed, np.full(n, 0.1), epochs=n)
+        write_run(tmp_path, "dy-snake", "dense", seed, np.full(n, 0.5), epochs=n, hyperparameters=squared)
+        write_run(tmp_path, "dy-snake", "dense2", seed, np.full(n, 0.6), epochs=n, hyperparameters=squared)
     frame = load(tmp_path)
     figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task}
+    from dherbench.analysis.report import dense_identity
+
+    assert "with the Huber loss on 2 of 2 seeds; with the squared loss on 0 of 2 seeds" in dense_identity(figures)
     results = [evaluate_test(t, figures) for t in SNAKE_TESTS]
     assert [r.verdict for r in results] == ["supported", "supported", "supported", "contradicted", "supported"]
     assert snake_finding(results).startswith("**Yes: the paper's DQN curve fits a squared-loss DQN")
@@ -481,12 +489,13 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
     assert "| 0, 1, 2 | 0.05 / 0.05 / 0.05 | -300 / -301 / -302 | [-50, 0] | 3 of 3 |" in rows["DQN (Huber loss)"]
     assert rows["DQN (squared loss)"].endswith("| -20 / -20 / -20 | [-50, 0] | 0 of 3 |")
     # a dense reward's returns reach -L1 distance x 50 steps: its range, not the sparse one, decides
-    assert rows["DQN (dense) (Huber loss)"].endswith("| none | - | - | [-3400, 0] | - |")
-    assert rows["DQN (dense-2) (Huber loss)"].endswith("| [-3400, 1] | - |")
+    assert rows["DQN (dense) (Huber loss)"].endswith("| -1 / -1 | [-3400, 0] | 0 of 2 |")
+    assert rows["DQN (dense-2) (Huber loss)"].endswith("| [-3400, 1] | 0 of 2 |")
+    assert "| HER+ (Huber loss) | none | - | - | [-50, 0] | - |" in section  # a cell with no runs
     assert "**Yes: the paper's DQN curve fits a squared-loss DQN" in section
     # claims 7 and 8 get a verdict in the squared reading too (claim 8's cells are missing: no data)
     verdicts = {c.claim.number: c for c in evaluate_claims(figures)}
-    assert verdicts[7].reading_headline("squared TD loss").startswith("inconclusive (no data")
+    assert verdicts[7].reading_headline("squared TD loss").startswith("inconclusive")
     assert verdicts[3].reading_headline("squared TD loss") == "-"
 
 

@@ -650,6 +650,32 @@ def _snake_q_table(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[
     return lines
 
 
+def dense_identity(figures: dict[str, FigureData]) -> str:
+    """Whether DQN (dense) and DQN (dense-2) learned the same curves, seed by seed, in each loss: under the Huber
+    loss a terminal sample whose TD error exceeds 1 pulls by its sign alone, so dense-2's +1 at the catch, which
+    moves only terminal targets, changes nothing once Q is far from them."""
+    data = figures.get("6")
+    if data is None:
+        return ""
+    parts = []
+    for variant, loss in SNAKE_LOSSES:
+        dense, dense2 = data.cell("dense", variant), data.cell("dense2", variant)
+        if dense is None or dense2 is None:
+            continue
+        seeds = sorted(set(s for s, c in zip(dense.seeds, dense.complete) if c)
+                       & set(s for s, c in zip(dense2.seeds, dense2.complete) if c))
+        same = [s for s in seeds if np.array_equal(dense.matrix[dense.seeds.index(s)],
+                                                   dense2.matrix[dense2.seeds.index(s)], equal_nan=True)]
+        if seeds:
+            parts.append(f"with the {loss} loss on {len(same)} of {len(seeds)} seeds")
+    if not parts:
+        return ""
+    return ("DQN (dense) and DQN (dense-2) gave the same test curve, every evaluation equal, " + "; ".join(parts) +
+            ". Dense-2 differs from dense only by +1 at the catch, a terminal target; under the Huber loss a "
+            "sample whose TD error exceeds 1 pulls by its sign alone, so once Q is far from the terminal targets "
+            "the bonus changes nothing.")
+
+
 def snake_finding(results: list[TestResult]) -> str:
     """What the data say about the paper's DQN curve ("DQN approaches DHER around 800 episodes"), from
     ``SNAKE_TESTS``' results (in their order)."""
@@ -699,6 +725,7 @@ def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> l
         "",
         *_snake_q_table(frame, figures),
         "",
+        *([dense_identity(figures), ""] if dense_identity(figures) else []),
         "| test | estimate [95% CI] | P(improvement) [95% CI] | seeds | result |", "|---|---|---|---|---|",
         *[_format_hypothesis_test(r) for r in results],
         "",
