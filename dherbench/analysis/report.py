@@ -641,7 +641,7 @@ def _snake_q_table(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[
         if not done:
             lines.append(f"| {m.legend} | none | - | - | [{low:.0f}, {high:.0f}] | - |")
             continue
-        finals = [stats.final_score(m.matrix[i][~np.isnan(m.matrix[i])], FINAL_FRACTION) for _, i in done]
+        finals = [_run_scores(m.x, m.matrix[i], "final") for _, i in done]
         qs = [_q_at_end(frame, m.run_ids[i]) for _, i in done]
         outside = sum(not low <= q <= high for q in qs if math.isfinite(q))
         lines.append(f"| {m.legend} | {', '.join(str(seed) for seed, _ in done)} | "
@@ -702,8 +702,9 @@ _WORKS_ = {"supported": "learns (final success above 0.5)", "contradicted": "doe
 _CLOSE_ = {"supported": "close (within 0.1)", "contradicted": "not close", "inconclusive": "not shown to be close"}
 
 
-def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> list[str]:
+def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[str]:
     results = [evaluate_test(t, figures) for t in SNAKE_TESTS]
+    identity = dense_identity(figures)
     return [
         "## Why Dy-Snake's DQN fails",
         "",
@@ -725,7 +726,7 @@ def _why_snake(frame: pd.DataFrame, figures: dict[str, FigureData], claims) -> l
         "",
         *_snake_q_table(frame, figures),
         "",
-        *([dense_identity(figures), ""] if dense_identity(figures) else []),
+        *([identity, ""] if identity else []),
         "| test | estimate [95% CI] | P(improvement) [95% CI] | seeds | result |", "|---|---|---|---|---|",
         *[_format_hypothesis_test(r) for r in results],
         "",
@@ -853,7 +854,7 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
           + " | ".join(_bold(c.reading_headline(name)) for name in READINGS) + " |" for c in claims],
         "",
         *_why_figure3(figures, hypothesis),
-        *_why_snake(frame, figures, claims),
+        *_why_snake(frame, figures),
     ]
     drawn_by_id = {d.id: d for d in drawn}
     for fid, spec in FIGURES.items():
