@@ -164,14 +164,15 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     for package in ("dherbench", "torch", "stable-baselines3", "gymnasium", "gymnasium-robotics", "mujoco", "numpy"):
         assert f"| {package} |" in text
     assert "commit `" in text and "Verdict rule" in text and "last 10% of its epochs" in text
-    assert text.count("**Verdict: ") == 3 and "**Verdict: contradicted.**" in text
-    # claims 1, 2 and 4 read two ways (as published), claims 7 and 8 too (the squared TD loss); the synthetic runs
+    assert text.count("**Verdict: ") == 2 and "**Verdict: contradicted.**" in text
+    # claims 1 to 4 read two ways (as published), claims 7 and 8 too (the squared TD loss); the synthetic runs
     # have no baseline as published and no squared-loss cell
-    assert text.count("**Like for like: ") == 5 and text.count("**As published: ") == 3
+    assert text.count("**Like for like: ") == 6 and text.count("**As published: ") == 4
     assert text.count("**Squared TD loss: ") == 2 and "| claim | like for like | as published | squared TD loss |" in text
     assert "## Why Dy-Snake's DQN fails" in text and "**No data yet.**" in text
     assert "\\|DHER - DQN\\|" in text  # a "|" in a test's label does not end its table cell
-    assert "## Why the paper's Figure 3 looks as it does" in text and "**Not decided yet**" in text
+    assert "## Why the paper's Figure 3 looks as it does" in text and text.count("**Not decided yet**") == 2
+    assert "| 3a-3c pooled: DDPG (dense-2) live > DDPG (dense-2) as published |" in text
     assert "| DHER | 5 / 5 |" in text  # a figure table row: seeds complete / expected
     assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
 
@@ -186,7 +187,7 @@ def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
         assert figure.path.parent == synthetic / "figures" and _variance(figure.path) > 10
     # 3a has every seed of its grid's own cells; only the baselines as published (a variant) are not stored
     assert not drawn["3a"].empty and drawn["4"].empty
-    assert all("as published" in line for line in drawn["3a"].missing) and len(drawn["3a"].missing) == 2
+    assert all("as published" in line for line in drawn["3a"].missing) and len(drawn["3a"].missing) == 4
     assert drawn["7"].partial and "DQN (Huber loss): 2 of 5 seeds missing (seeds 3-4)" in drawn["7"].missing
     assert "DQN (squared loss): 5 of 5 seeds missing" in drawn["7"].missing
     for fid in ("3a", "3c", "5"):
@@ -207,8 +208,8 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
     assert figure.partial and not figure.empty and _variance(figure.path) > 10
     assert "DHER: 2 of 5 seeds missing (seeds 3-4)" in figure.missing
     assert "DDPG+HER (live goal): 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
-    assert "DDPG (dense): 5 of 5 seeds missing" in figure.missing
-    assert "DDPG (dense-2): 1 of 5 seeds missing (seed 4)" in figure.missing
+    assert "DDPG (dense) (live goal): 5 of 5 seeds missing" in figure.missing
+    assert "DDPG (dense-2) (live goal): 1 of 5 seeds missing (seed 4)" in figure.missing
     assert any("another schedule" in note for note in figure.notes)
     result = CliRunner().invoke(app, ["plot", "3c", "--results", str(tmp_path)])
     assert result.exit_code == 0 and "partial" in result.output and "seeds missing" in result.output
@@ -661,4 +662,4 @@ def test_an_undecided_claim_says_how_its_tests_with_data_came_out(tmp_path):
     assert claim4.headline == ("inconclusive (no data: fewer than 2 complete seeds in fig 3b (DHER); "
                                "tests with data: 1 of 2, 1 supported)")
     claim3 = {c.claim.number: c for c in evaluate_claims(figures)}[3]  # no test has data: only what is missing
-    assert claim3.headline.endswith("DDPG (dense-2)))") and "tests with data" not in claim3.headline
+    assert claim3.headline.endswith("DDPG (dense-2) (live goal)))") and "tests with data" not in claim3.headline

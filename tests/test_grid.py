@@ -42,7 +42,7 @@ def test_grids_expand_and_share_runs():
     assert {"fig3", "velocity", "snake", "herplus", "full"} <= set(available_grids())
     fig3, _ = expand(load_grid("fig3"))
     velocity, _ = expand(load_grid("velocity"))
-    assert len(fig3) == 3 * (5 + 2) * 5 and len(velocity) == 4 * 3 * 5  # fig3: 5 methods, 2 of them as published too
+    assert len(fig3) == 3 * (5 + 4) * 5 and len(velocity) == 4 * 3 * 5  # fig3: 5 methods, 4 of them as published too
     shared = {r.run_id for r in fig3} & {r.run_id for r in velocity}
     assert len(shared) == 3 * 5  # Dy-Reaching at 0.011 x plain, her, dher x 5 seeds
     assert all(r.epochs == 50 and r.episodes_per_epoch == 100 for r in fig3)
@@ -59,18 +59,19 @@ def test_grids_expand_and_share_runs():
     assert all(r.algo == "dqn" and r.epochs == 200 for r in snake)
 
 
-def test_the_goal_view_grid_is_five_cells_per_task_at_three_seeds_in_seed_major_order():
+def test_the_goal_view_grid_is_nine_cells_per_task_at_three_seeds_in_seed_major_order():
     cells, skipped = expand_cells(load_grid("goalview"))
-    assert not skipped and len(cells) == 45 and len({c.run_id for _, c in cells}) == 45
+    assert not skipped and len(cells) == 81 and len({c.run_id for _, c in cells}) == 81
     assert all(c.epochs == 50 and c.episodes_per_epoch == 100 and c.test_episodes == 20 and c.velocity == 0.011
                for _, c in cells)
     # seed 0 of every cell, then seed 1, then seed 2; within a seed the hypothesis cells first, every task in each
-    assert [c.seed for _, c in cells] == [0] * 15 + [1] * 15 + [2] * 15
-    order = [(cell.method, cell.variant) for cell, _ in cells[:15:3]]
-    assert order == [("her", None), ("her", "published"), ("dher", None), ("plain", None), ("plain", "published")]
+    assert [c.seed for _, c in cells] == [0] * 27 + [1] * 27 + [2] * 27
+    order = [(cell.method, cell.variant) for cell, _ in cells[:27:3]]
+    assert order == [("her", None), ("her", "published"), ("dher", None), ("plain", None), ("plain", "published"),
+                     ("dense", None), ("dense", "published"), ("dense2", None), ("dense2", "published")]
     assert [cell.task for cell, _ in cells[:3]] == ["dy-reaching", "dy-circling", "dy-pushing"]
     published = [c for cell, c in cells if cell.variant == "published"]
-    assert len(published) == 18 and all(dict(c.hyperparameters) == {"goal_view": "initial"} for c in published)
+    assert len(published) == 36 and all(dict(c.hyperparameters) == {"goal_view": "initial"} for c in published)
     assert all(dict(c.hyperparameters) == {} for cell, c in cells if cell.variant is None)
     # a run's id does not depend on how it was launched: `dherbench train --hp goal_view=initial` is the same run
     assert RunConfig("dy-reaching", "her", hyperparameters=(("goal_view", "initial"),)).run_id == published[0].run_id
@@ -89,6 +90,24 @@ def test_dherbench_run_starts_runs_seed_major(tmp_path):
         (0, "her", "initial", "dy-reaching"), (0, "her", "initial", "dy-pushing"),
         (0, "dher", "live", "dy-reaching"), (0, "dher", "live", "dy-pushing")]
     assert {r.seed for r in runs[6:]} == {1}
+
+
+def test_variants_last_runs_every_method_before_any_variant_and_changes_no_run(tmp_path):
+    base = ('tasks = ["dy-reaching"]\nmethods = ["dense", "dense2", "her"]\nseeds = 2\n{order}'
+            '[variants.seen]\nmethods = ["dense2", "dense"]\nhyperparameters = {{ goal_view = "initial" }}\n')
+    (tmp_path / "by_method.toml").write_text(base.format(order=""))
+    (tmp_path / "last.toml").write_text(base.format(order='cell_order = "variants_last"\n'))
+    last, _ = expand_cells(load_grid(tmp_path / "last.toml"))
+    assert [(c.method, c.variant, r.seed) for c, r in last] == [
+        ("dense", None, 0), ("dense2", None, 0), ("her", None, 0), ("dense", "seen", 0), ("dense2", "seen", 0),
+        ("dense", None, 1), ("dense2", None, 1), ("her", None, 1), ("dense", "seen", 1), ("dense2", "seen", 1)]
+    by_method, _ = expand_cells(load_grid(tmp_path / "by_method.toml"))
+    assert [(c.method, c.variant) for c, _ in by_method[:5]] == [
+        ("dense", None), ("dense", "seen"), ("dense2", None), ("dense2", "seen"), ("her", None)]
+    assert {r.run_id for _, r in last} == {r.run_id for _, r in by_method}  # the order, not the runs
+    (tmp_path / "bad.toml").write_text(base.format(order='cell_order = "random"\n'))
+    with pytest.raises(ValueError, match="'cell_order' must be one of 'by_method', 'variants_last'"):
+        load_grid(tmp_path / "bad.toml")
 
 
 def test_smoke_shrinks_every_grid_to_one_seed_and_tiny_epochs():

@@ -102,7 +102,7 @@ FIGURES: dict[str, FigureSpec] = {
         FigureSpec("7", "Figure 7: Dy-Snake, HER+ knows how the food moves", "herplus", "dy-snake", None,
                    ("plain", "herplus", "dher"), x="episodes", algo_label="dqn", smooth=5, line_by=_TD_LOSS),
         FigureSpec("goalview", "Goal-view hypothesis: final success, baselines live and as published",
-                   "goalview", None, 0.011, ("plain", "her", "dher"), tasks=("dy-reaching", "dy-circling",
+                   "goalview", None, 0.011, ("plain", "her", "dense", "dense2", "dher"), tasks=("dy-reaching", "dy-circling",
                                                                             "dy-pushing")),
         FigureSpec("overview", "Overview: final test success per method, task and velocity", "full"),
     )
@@ -413,7 +413,7 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
     plt = _figure()
     # many curves (Dy-Snake's 12: six cells in two losses): the legend goes beside the axes, not over the curves
     outside = len(data.methods) > LEGEND_INSIDE_MAX
-    fig, ax = plt.subplots(figsize=(10.0 if outside else 6.4, 4.6), dpi=100)
+    fig, ax = plt.subplots(figsize=(11.0 if outside else 6.4, 4.6), dpi=100)
     title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
     ax.set_title(title, fontsize=11)
     ax.set_xlabel(_x_label(data))
@@ -449,7 +449,8 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
     lines = note.count("\n") + 1 if note else 0
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
-    fig.subplots_adjust(left=0.07 if outside else 0.11, right=0.62 if outside else 0.97, top=0.92,
+    # outside: the legend's 0.42 of 11 inches holds Figure 3's longest label (a dense baseline as published)
+    fig.subplots_adjust(left=0.065 if outside else 0.11, right=0.58 if outside else 0.97, top=0.92,
                         bottom=0.12 + 0.03 * lines)
     try:
         _save(fig, path)

@@ -109,7 +109,9 @@ def _cells(figures, method, variant=None):
 ROBOT = ("3a", "3b", "3c")
 PUBLISHED = "published"  # fig3's variant: the baselines as the paper ran them (goal read at reset)
 SQUARED = "squared"  # snake's and herplus's variant: every cell with DQN's TD loss squared
-GOAL_VIEW_BASELINES = ("plain", "her")  # the baselines fig3 runs in both goal views
+GOAL_VIEW_BASELINES = ("plain", "her", "dense", "dense2")  # the baselines fig3 runs in both goal views
+HYPOTHESIS_BASELINES = ("plain", "her")  # the goal-view hypothesis: the paper's sparse-reward baselines ...
+DENSE_BASELINES = ("dense", "dense2")  # ... and, asked the same way, its dense-reward ones
 
 
 def _as_published(method: str) -> str | None:
@@ -164,8 +166,8 @@ CLAIMS: tuple[Claim, ...] = (
           "final success of DHER above each baseline's, on each of the three tasks (12 tests; "
           "final success because the claim is about where training ends); every method sees the live goal.",
           (Reading(AS_PUBLISHED, _claim1(published=True),
-                   "the same 12 tests with DDPG and DDPG+HER as published (the goal read at reset); the dense-reward "
-                   "baselines run only with the live goal, which can only help them."),)),
+                   "the same 12 tests with the four baselines as published (the goal read at reset: with a dense "
+                   "reward, the reward computed against it)."),)),
     Claim(2, "Vanilla DDPG is slightly better than DDPG+HER on these tasks.",
           (Test("3a-3c pooled: DDPG > DDPG+HER", "greater", "final", _cells(ROBOT, "plain"), _cells(ROBOT, "her")),),
           "final success of DDPG minus DDPG+HER, averaged over the three tasks (seeds resampled within each task); "
@@ -177,7 +179,12 @@ CLAIMS: tuple[Claim, ...] = (
           tuple(Test(f"{f}: {_d(m)} < {WORKS}", "below", "final", ((f, m),), threshold=WORKS)
                 for f in ROBOT for m in ("dense", "dense2")),
           f"final success of DDPG (dense) and DDPG (dense-2) below {WORKS} (\"works well\": at least half the test "
-          "episodes succeed) on each robotic task."),
+          "episodes succeed) on each robotic task; both see the live goal.",
+          (Reading(AS_PUBLISHED, tuple(Test(f"{f}: {_d(m)} as published < {WORKS}", "below", "final",
+                                            ((f, m, PUBLISHED),), threshold=WORKS)
+                                       for f in ROBOT for m in ("dense", "dense2")),
+                   "the same 6 tests with both dense baselines as published (the reward computed against the goal "
+                   "read at reset)."),)),
     Claim(4, "DHER learns faster on Dy-Reaching and Dy-Circling than on Dy-Pushing.",
           (Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)),
            Test("AUC DHER: 3b > 3c", "greater", "auc", (("3b", "dher"),), (("3c", "dher"),))),
@@ -374,13 +381,19 @@ def _pooled(a_method, a_variant, b_method, b_variant) -> tuple[tuple, tuple]:
     return _cells(ROBOT, a_method, a_variant), _cells(ROBOT, b_method, b_variant)
 
 
-HYPOTHESIS: tuple[Test, ...] = tuple(
-    Test(f"3a-3c pooled: {_d(b)} live > {_d(b)} as published", "greater", "final", *_pooled(b, None, b, PUBLISHED))
-    for b in GOAL_VIEW_BASELINES) + tuple(
-    Test(f"3a-3c pooled: DHER > {_d(b)} as published", "greater", "final", *_pooled("dher", None, b, PUBLISHED))
-    for b in GOAL_VIEW_BASELINES) + tuple(
-    Test(f"3a-3c pooled: DHER > {_d(b)} live", "greater", "final", *_pooled("dher", None, b, None))
-    for b in GOAL_VIEW_BASELINES)
+def _hypothesis_tests(baselines: tuple[str, ...]) -> tuple[Test, ...]:
+    """For each baseline: live > as published, DHER > it as published, DHER > it live (pooled over 3a-3c)."""
+    return tuple(
+        Test(f"3a-3c pooled: {_d(b)} live > {_d(b)} as published", "greater", "final",
+             *_pooled(b, None, b, PUBLISHED)) for b in baselines) + tuple(
+        Test(f"3a-3c pooled: DHER > {_d(b)} as published", "greater", "final",
+             *_pooled("dher", None, b, PUBLISHED)) for b in baselines) + tuple(
+        Test(f"3a-3c pooled: DHER > {_d(b)} live", "greater", "final", *_pooled("dher", None, b, None))
+        for b in baselines)
+
+
+HYPOTHESIS = _hypothesis_tests(HYPOTHESIS_BASELINES)
+DENSE_HYPOTHESIS = _hypothesis_tests(DENSE_BASELINES)
 
 
 _COSTS = {"supported": "costs it final success", "contradicted": "does not cost it final success",
@@ -388,22 +401,24 @@ _COSTS = {"supported": "costs it final success", "contradicted": "does not cost 
 _BEATS = {"supported": "beats it", "contradicted": "does not beat it", "inconclusive": "is not shown to beat it"}
 
 
-def hypothesis_finding(results: list[TestResult]) -> str:
-    """What the hypothesis tests say, in words, for both baselines together and for each; "no" when the data say
-    no. The tests pool Figures 3a-3c, so a baseline's answer can differ from the other's."""
+def hypothesis_finding(results: list[TestResult], baselines: tuple[str, ...] = HYPOTHESIS_BASELINES) -> str:
+    """What the hypothesis tests (``_hypothesis_tests(baselines)``, two baselines) say, in words, for both together
+    and for each; "no" when the data say no. The tests pool Figures 3a-3c, so a baseline's answer can differ from
+    the other's."""
     by = {r.test.label: r.verdict for r in results}
-    n = len(GOAL_VIEW_BASELINES)
+    n = len(baselines)
     hurt, beats_published, beats_live = (
-        {b: by[t.label] for b, t in zip(GOAL_VIEW_BASELINES, HYPOTHESIS[k * n:(k + 1) * n])} for k in range(3))
+        {b: by[t.label] for b, t in zip(baselines, _hypothesis_tests(baselines)[k * n:(k + 1) * n])}
+        for k in range(3))
     if any(v == "no data" for v in by.values()):
         missing = _group_missing([m for r in results for m in r.missing])
         return (f"**Not decided yet**: the cells it needs lack complete runs ({missing}). "
                 "`dherbench run goalview --dry-run` says what is left.")
     each = " ".join(f"{_d(b)}: reading the goal at reset {_COSTS[hurt[b]]}; DHER {_BEATS[beats_published[b]]} as "
-                    f"published and {_BEATS[beats_live[b]]} with the live goal." for b in GOAL_VIEW_BASELINES)
+                    f"published and {_BEATS[beats_live[b]]} with the live goal." for b in baselines)
     if all(v == "supported" for v in (*hurt.values(), *beats_published.values())):
-        beaten = [_d(b) for b in GOAL_VIEW_BASELINES if beats_live[b] == "supported"]
-        level = [_d(b) for b in GOAL_VIEW_BASELINES if beats_live[b] != "supported"]
+        beaten = [_d(b) for b in baselines if beats_live[b] == "supported"]
+        level = [_d(b) for b in baselines if beats_live[b] != "supported"]
         if not level:
             headline = ("**Partly.** Reading the goal at reset costs both baselines final success, and DHER beats the "
                         "baselines as published, but DHER also beats them like for like: the goal view widens the "
@@ -421,8 +436,8 @@ def hypothesis_finding(results: list[TestResult]) -> str:
         headline = ("**No.** The baselines do no better with the live goal than as published: the goal view does not "
                     "explain the paper's Figure 3.")
     elif any(v == "supported" for v in hurt.values()):
-        costly = [_d(b) for b in GOAL_VIEW_BASELINES if hurt[b] == "supported"]
-        others = [_d(b) for b in GOAL_VIEW_BASELINES if hurt[b] != "supported"]
+        costly = [_d(b) for b in baselines if hurt[b] == "supported"]
+        others = [_d(b) for b in baselines if hurt[b] != "supported"]
         headline = (f"**For {' and '.join(costly)}, not for {' and '.join(others)}.** Reading the goal at reset "
                     f"costs {' and '.join(costly)} final success, pooled over the three tasks; for "
                     f"{' and '.join(others)} the intervals do not show it.")
@@ -559,7 +574,10 @@ def _goal_view_table(figures: dict[str, FigureData]) -> list[str]:
 
 
 def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -> list[str]:
+    """The goal-view section: the table for the four baselines, the hypothesis's tests on the paper's sparse
+    baselines, and the same tests on its dense ones."""
     schedule = _schedule_line(figures["3a"])
+    dense = [evaluate_test(t, figures) for t in DENSE_HYPOTHESIS]
     return [
         "## Why the paper's Figure 3 looks as it does",
         "",
@@ -567,8 +585,10 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
         "policy's input, the stored transitions, the learning rewards and the relabelling all use where the goal "
         "was, not where it is. DHER comes from the companion code, whose rollout reads the goal after every step. "
         "The hypothesis: the paper's Figure 3 compares blind baselines with a seeing DHER. Here every method runs "
-        "with the live goal (the grid's own cells) and the two baselines run again as published "
-        "(`goal_view=initial`; test success is always measured on the real moving goal).",
+        "with the live goal (the grid's own cells) and the four baselines run again as published "
+        "(`goal_view=initial`; test success is always measured on the real moving goal). For the dense-reward "
+        "baselines, as published means the reward computed against the goal read at reset: Baselines' HER "
+        "code computes every learning reward from the stored goal.",
         "",
         f"{schedule} Final success per run as above; cells show the mean [95% CI] (complete seeds), differences "
         "resample each side's seeds on their own.",
@@ -579,6 +599,13 @@ def _why_figure3(figures: dict[str, FigureData], hypothesis: list[TestResult]) -
         *[_format_hypothesis_test(r) for r in hypothesis],
         "",
         f"What the data show: {hypothesis_finding(hypothesis)}",
+        "",
+        "The same question for the dense-reward baselines (claim 3 asks whether they work at all):",
+        "",
+        "| test | estimate [95% CI] | P(improvement) [95% CI] | seeds | result |", "|---|---|---|---|---|",
+        *[_format_hypothesis_test(r) for r in dense],
+        "",
+        f"What the data show: {hypothesis_finding(dense, DENSE_BASELINES)}",
         "",
     ]
 
@@ -844,7 +871,7 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "## Verdicts",
         "",
         "*Like for like*: every method sees the live goal; on Dy-Snake every DQN trains with the companion's Huber "
-        "loss, which is also how the paper's code ran. *As published*: DDPG and DDPG+HER read the goal at reset, "
+        "loss, which is also how the paper's code ran. *As published*: the four DDPG baselines read the goal at reset, "
         "as the paper's OpenAI Baselines did, beside DHER live (claims about Figure 3 only). *Squared TD loss*: "
         "every Dy-Snake cell with DQN's TD loss squared, which keeps Q bounded (claims 7 and 8 "
         "only).",

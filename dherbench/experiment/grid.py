@@ -12,7 +12,8 @@ a curve of its own.
 
 Runs come out seed-major: seed 0 of every cell, then seed 1, and so on;
 within a seed, cells in the grid's order (each method followed by its
-variants) and tasks inside each cell. Whatever has finished when a grid is
+variants, or with ``cell_order = "variants_last"`` every method's own cell
+first, then each variant's) and tasks inside each cell. Whatever has finished when a grid is
 stopped is then a figure of every task, with the grid's first-listed cells
 first.
 """
@@ -32,7 +33,9 @@ from .config import RunConfig
 # the paper's grids ship as package data, so an installed dherbench finds them from any directory
 SWEEPS_DIR = files("dherbench") / "sweeps"
 _KEYS = {"description", "figures", "tasks", "methods", "velocities", "seeds", "schedule", "hyperparameters",
-         "env_kwargs", "algo", "variants", "base_label"}
+         "env_kwargs", "algo", "variants", "base_label", "cell_order"}
+# within a seed: each method followed by its variants, or every method's own cell before any variant's
+CELL_ORDERS = ("by_method", "variants_last")
 _SCHEDULE_KEYS = {"epochs", "episodes_per_epoch", "test_episodes"}
 _VARIANT_KEYS = {"label", "description", "methods", "hyperparameters", "env_kwargs"}
 
@@ -79,6 +82,7 @@ class Grid:
     figures: tuple[str, ...] = ()
     variants: tuple[Variant, ...] = ()
     base_label: str = ""  # how a legend names the cells without a variant where a method has variants
+    cell_order: str = "by_method"  # one of CELL_ORDERS: the order of a seed's cells (module docstring)
     source: str = ""  # the file it was read from (for error messages); "" when built on the fly
 
     def variants_of(self, method: str) -> tuple[Variant, ...]:
@@ -135,6 +139,7 @@ def load_grid(name_or_path: str | Path) -> Grid:
             figures=tuple(data.get("figures", ())),
             variants=tuple(_variant(name, table, methods) for name, table in data.get("variants", {}).items()),
             base_label=data.get("base_label", ""),
+            cell_order=data.get("cell_order", "by_method"),
             source=str(path),
         )
     except ValueError as error:
@@ -200,6 +205,7 @@ _TYPES = {
     "algo": (lambda v: isinstance(v, str), "an algorithm name, e.g. \"ddpg\""),
     "variants": (lambda v: isinstance(v, dict), "a table of [variants.NAME] tables"),
     "base_label": (lambda v: isinstance(v, str), "a string"),
+    "cell_order": (lambda v: v in CELL_ORDERS, f"one of {', '.join(repr(o) for o in CELL_ORDERS)}"),
 }
 
 
@@ -271,7 +277,11 @@ def expand_cells(grid: Grid, seeds: int | None = None, epochs: int | None = None
 
 
 def _cell_settings(grid: Grid) -> list[tuple[str, Variant | None]]:
-    """(method, variant) in the grid's order: each method, then its variants."""
+    """(method, variant) in the grid's order: each method, then its variants; or, ``variants_last``, every
+    method's own cell, then each variant's cells (the variant's table order, the grid's method order)."""
+    if grid.cell_order == "variants_last":
+        return [(m, None) for m in grid.methods] + [(m, v) for v in grid.variants for m in grid.methods
+                                                     if m in v.methods]
     return [(method, variant) for method in grid.methods for variant in (None, *grid.variants_of(method))]
 
 
