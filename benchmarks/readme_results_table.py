@@ -1,7 +1,7 @@
 """Rewrite README.md's "Results so far" tables (final success per seed of each cell) from stored runs.
 
-Two tables: Figure 3's goalview cells (each baseline live and as published, beside DHER) and Dy-Snake's
-cells of figures 6 and 7 (each with the companion's Huber TD loss and with the squared one). REPORT.md gives
+Two tables: Figure 3's goalview cells (each of the four DDPG baselines live and as published, beside DHER;
+a row per cell, a column per task) and Dy-Snake's cells of figures 6 and 7 (each with the companion's Huber TD loss and with the squared one). REPORT.md gives
 each cell's mean with its interval; the README shows the seeds themselves, so that a reader sees an
 all-or-nothing cell (plain DDPG) as such. Only complete runs count, as in the report.
 
@@ -19,11 +19,13 @@ from dherbench.analysis.figures import figure_data
 from dherbench.analysis.report import cell_scores
 from dherbench.baselines.methods import METHODS
 from dherbench.environments.registry import get_task
+from dherbench.experiment.grid import expand, load_grid
 
-CELLS = (("plain", None), ("plain", "published"), ("her", None), ("her", "published"), ("dher", None))
-HEADER = ("| task | DDPG live | DDPG as published | DDPG+HER live | DDPG+HER as published | DHER |\n"
-          "|---|---|---|---|---|---|\n")
-COUNT = re.compile(r"\*\*What the finished runs show\*\* \(\d+ of")
+ROBOT = ("3a", "3b", "3c")
+CELLS = tuple((m, v) for m in ("plain", "her", "dense", "dense2") for v in (None, "published")) + (("dher", None),)
+HEADER = ("| Figure 3 cell | " + " | ".join(get_task(FIGURES[f].task).paper_name for f in ROBOT) + " |\n"
+          "|---|---|---|---|\n")
+COUNT = re.compile(r"\*\*What the finished runs show\*\* \(\d+ of the grid's \d+")
 # Dy-Snake: (figure, method, the variant with the Huber loss, the variant with the squared loss, the row's name)
 SNAKE_CELLS = (("6", "plain", None, "squared", None), ("6", "her", None, "squared", None),
                ("6", "dense", None, "squared", None), ("6", "dense2", None, "squared", None),
@@ -39,17 +41,19 @@ def _seeds(scores) -> str:
 
 
 def table_rows(results: Path) -> tuple[list[str], int]:
-    """One row per Figure 3 task; each cell lists its complete runs' final success, seed order."""
+    """One row per Figure 3 cell, one column per task: its complete runs' final success, seed order."""
     frame = load(results)
+    data = {f: figure_data(frame, FIGURES[f]) for f in ROBOT}
     rows, runs = [], 0
-    for figure_id in ("3a", "3b", "3c"):
-        data = figure_data(frame, FIGURES[figure_id])
+    for method, variant in CELLS:
         cells = []
-        for method, variant in CELLS:
-            scores = cell_scores(data, method, "final", variant)
+        for figure_id in ROBOT:
+            scores = cell_scores(data[figure_id], method, "final", variant)
             runs += len(scores)
             cells.append(_seeds(scores))
-        rows.append(f"| {get_task(FIGURES[figure_id].task).paper_name} | " + " | ".join(cells) + " |")
+        name = METHODS[method].legend("ddpg") + ("" if method == "dher" else
+                                                 " as published" if variant else " live")
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return rows, runs
 
 
@@ -68,10 +72,13 @@ def snake_rows(results: Path) -> tuple[list[str], int]:
     return rows, runs
 
 
-def _replace(text: str, header: str, count: re.Pattern, marker: str, rows: list[str], runs: int) -> str:
+def _replace(text: str, header: str, count: re.Pattern, marker: str, rows: list[str], runs: int,
+             planned: int | None = None) -> str:
+    """The table under ``header`` replaced by ``rows``, and the count before it by ``runs`` (and ``planned``)."""
     start = text.index(header) + len(header)
     end = text.index("\n\n", start)
-    return count.sub(f"{marker} ({runs} of", text[:start] + "\n".join(rows) + text[end:])
+    of = f"{runs} of" if planned is None else f"{runs} of the grid's {planned}"
+    return count.sub(f"{marker} ({of}", text[:start] + "\n".join(rows) + text[end:])
 
 
 def main() -> None:
@@ -81,7 +88,8 @@ def main() -> None:
     args = parser.parse_args()
     text = args.readme.read_text()
     rows, runs = table_rows(args.results)
-    text = _replace(text, HEADER, COUNT, "**What the finished runs show**", rows, runs)
+    planned = len(expand(load_grid("goalview"), resolve=False)[0])
+    text = _replace(text, HEADER, COUNT, "**What the finished runs show**", rows, runs, planned)
     snake, snake_runs = snake_rows(args.results)
     text = _replace(text, SNAKE_HEADER, SNAKE_COUNT, "**What the finished Dy-Snake runs show**", snake, snake_runs)
     args.readme.write_text(text)
