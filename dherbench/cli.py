@@ -435,8 +435,8 @@ def sweep(
     task: str = typer.Option(None, help="default: dy-reaching"),
     values: str = typer.Option(None, help="comma-separated values (default: the paper's 0.001,0.011,0.016)"),
     methods: str = typer.Option(None, help="comma-separated methods (default: plain,her,herplus,dher)"),
-    seeds: int = typer.Option(5, help="seeds per cell"),
-    epochs: int = typer.Option(None, help="epochs per run (default: the algorithm's)"),
+    seeds: int = typer.Option(None, help="seeds per cell (default: the shipped grid's, 5)"),
+    epochs: int = typer.Option(None, help="epochs per run (default: the shipped grid's schedule)"),
     jobs: Jobs = None,
     launcher: Launcher = "local",
     address: Address = None,
@@ -445,15 +445,25 @@ def sweep(
     dry_run: DryRun = False,
     force: Force = False,
 ) -> None:
-    """A one-factor sweep built on the fly; the same path as `run`."""
+    """A one-factor sweep: the shipped grid of the factor (`velocity`: its cells, the baselines as published among
+    them), with what the options change; the same path as `run`, then the sweep's own figure (final success and
+    AUC against the factor) into <results>/figures."""
     from .experiment.grid import expand, sweep_grid
 
     try:
-        grid = sweep_grid(factor, task, values, methods, seeds)
-        runs, skipped = expand(grid, seeds=1 if smoke else seeds, epochs=epochs, smoke=smoke)
+        grid = sweep_grid(factor, task, values, methods, 1 if smoke else seeds)
+        runs, skipped = expand(grid, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
     _execute(grid.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
+    if not dry_run:
+        from .analysis.figures import make_figures
+        from .analysis.sweep_figure import sweep_figure_spec
+
+        try:
+            _print_figures(make_figures(_results(results, smoke), [sweep_figure_spec(grid)]))
+        except OSError as error:
+            _fail_output(error, "the sweep's figure")
 
 
 @app.command(short_help="where each stored or planned run stands")
@@ -558,7 +568,8 @@ def _fail_output(error: OSError, what: str) -> None:
 
 @app.command(short_help="the paper's figures from stored metrics")
 def plot(
-    figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 goalview overview (default: all)"),
+    figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 velocity goalview overview "
+                                                         "(default: all)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder (reads runs/, writes figures/)"),
     format: str = typer.Option("png", "--format", help="png, pdf or svg"),
     smooth: int = typer.Option(None, "--smooth", help="curves as the mean of the last N evaluations (1: raw; "
@@ -582,6 +593,10 @@ def plot(
         _fail(str(error))
     except OSError as error:
         _fail_output(error, "the figures")
+    _print_figures(drawn)
+
+
+def _print_figures(drawn) -> None:
     for figure in drawn:
         state = "no data" if figure.empty else "partial" if figure.partial else "complete"
         console.print(f"fig {figure.id}: {figure.path} ({state})", markup=False, highlight=False)

@@ -164,10 +164,10 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     for package in ("dherbench", "torch", "stable-baselines3", "gymnasium", "gymnasium-robotics", "mujoco", "numpy"):
         assert f"| {package} |" in text
     assert "commit `" in text and "Verdict rule" in text and "last 10% of its epochs" in text
-    assert text.count("**Verdict: ") == 2 and "**Verdict: contradicted.**" in text
-    # claims 1 to 4 read two ways (as published), claims 7 and 8 too (the squared TD loss); the synthetic runs
-    # have no baseline as published and no squared-loss cell
-    assert text.count("**Like for like: ") == 6 and text.count("**As published: ") == 4
+    # every claim reads two ways: claims 1 to 6 as published, claims 7 and 8 with the squared TD loss; the synthetic
+    # runs have no baseline as published and no squared-loss cell
+    assert text.count("**Verdict: ") == 0 and "**Like for like: contradicted.**" in text
+    assert text.count("**Like for like: ") == 8 and text.count("**As published: ") == 6
     assert text.count("**Squared TD loss: ") == 2 and "| claim | like for like | as published | squared TD loss |" in text
     assert "## Why Dy-Snake's DQN fails" in text and "**No data yet.**" in text
     assert "\\|DHER - DQN\\|" in text  # a "|" in a test's label does not end its table cell
@@ -175,6 +175,9 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     assert "| 3a-3c pooled: DDPG (dense-2) live > DDPG (dense-2) as published |" in text
     assert "| DHER | 5 / 5 |" in text  # a figure table row: seeds complete / expected
     assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
+    # the velocity sweep's figure and its numbers: each cell at each speed (the synthetic DHER at 0.011 and 0.016)
+    assert "## Velocity sweep: Dy-Reaching, final success and AUC against the goal's speed (partial)" in text
+    assert "| DHER | 0.016 | 5 / 5 |" in text and "| DDPG+HER (as published, goal at reset) | 0.001 | 0 / 5 | - | - |" in text
 
 
 # --- figures --------------------------------------------------------------------------------------------------
@@ -223,7 +226,7 @@ def test_empty_results_plot_no_data_without_crashing(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3c, 4, 5, 6, 7, goalview, overview"),
+    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3c, 4, 5, 6, 7, velocity, goalview, overview"),
     (["plot", "--smooth", "0"], "smooth must be a whole number of points >= 1"),
     (["plot", "--format", "jpg"], "unknown format 'jpg'; choose one of png, pdf, svg"),
     (["render", "nosuchrun"], "no run 'nosuchrun' under"),

@@ -42,9 +42,10 @@ def test_grids_expand_and_share_runs():
     assert {"fig3", "velocity", "snake", "herplus", "full"} <= set(available_grids())
     fig3, _ = expand(load_grid("fig3"))
     velocity, _ = expand(load_grid("velocity"))
-    assert len(fig3) == 3 * (5 + 4) * 5 and len(velocity) == 4 * 3 * 5  # fig3: 5 methods, 4 of them as published too
+    assert len(fig3) == 3 * (5 + 4) * 5  # fig3: 5 methods, 4 of them as published too
+    assert len(velocity) == (4 + 2) * 3 * 5  # 4 methods, DDPG and DDPG+HER as published too
     shared = {r.run_id for r in fig3} & {r.run_id for r in velocity}
-    assert len(shared) == 3 * 5  # Dy-Reaching at 0.011 x plain, her, dher x 5 seeds
+    assert len(shared) == 5 * 5  # Dy-Reaching at 0.011 x DDPG and DDPG+HER (both views), DHER x 5 seeds
     assert all(r.epochs == 50 and r.episodes_per_epoch == 100 for r in fig3)
     full, skipped = expand(load_grid("full"))
     assert len({r.run_id for r in full}) == len(full)

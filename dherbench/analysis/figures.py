@@ -2,7 +2,8 @@
 
 A figure is a task at one velocity with a list of methods (or the overview:
 final success for every task, velocity and method; or a final-success figure
-of some cells on several tasks). Its curves are test success against epochs
+of some cells on several tasks; or a sweep figure, ``sweep_figure``: final
+success and AUC of a task's cells against the goal's speed). Its curves are test success against epochs
 (episodes on Dy-Snake), the mean over seeds with a band whose meaning depends
 on n (a 95% bootstrap CI from 3 seeds, the range of 2, none for 1; the legend
 says which). Each method has its own colour, line style and markers, so
@@ -67,7 +68,7 @@ FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epo
 class FigureSpec:
     id: str
     title: str
-    grid: str  # the sweeps/*.toml the figure's runs come from
+    grid: str | object  # the sweeps/*.toml the figure's runs come from (or a Grid: a sweep built on the fly)
     task: str | None = None  # None: the overview (every task) or a final-success figure (``tasks``)
     velocity: float | None = None  # None: the task's default
     methods: tuple[str, ...] = ()
@@ -78,9 +79,12 @@ class FigureSpec:
     # (hyperparameter, its values): a curve's line style is its cell's value of that setting (LINE_BY_STYLES
     # in this order; the first is the default, for cells that do not set it) instead of its method's own
     line_by: tuple[str, tuple[str, ...]] | None = None
+    velocities: tuple[float, ...] = ()  # a sweep figure's (``sweep_figure``): results of ``task`` against these
 
     @property
     def kind(self) -> str:
+        if self.velocities:
+            return "sweep"
         return "curves" if self.task is not None else "final" if self.tasks else "overview"
 
 
@@ -101,6 +105,9 @@ FIGURES: dict[str, FigureSpec] = {
                    smooth=5, line_by=_TD_LOSS),
         FigureSpec("7", "Figure 7: Dy-Snake, HER+ knows how the food moves", "herplus", "dy-snake", None,
                    ("plain", "herplus", "dher"), x="episodes", algo_label="dqn", smooth=5, line_by=_TD_LOSS),
+        FigureSpec("velocity", "Velocity sweep: Dy-Reaching, final success and AUC against the goal's speed",
+                   "velocity", "dy-reaching", None, ("plain", "her", "herplus", "dher"),
+                   velocities=(0.001, 0.011, 0.016)),
         FigureSpec("goalview", "Goal-view hypothesis: final success, baselines live and as published",
                    "goalview", None, 0.011, ("plain", "her", "dense", "dense2", "dher"), tasks=("dy-reaching", "dy-circling",
                                                                             "dy-pushing")),
@@ -127,8 +134,10 @@ def legend_name(method: str, algo: str) -> str:
 
 def figure_grid(name: str):
     """The grid a figure's runs come from (None when its file is gone or broken: nothing is expected)."""
-    from ..experiment.grid import load_grid
+    from ..experiment.grid import Grid, load_grid
 
+    if isinstance(name, Grid):
+        return name
     try:
         return load_grid(name)
     except ValueError:
@@ -647,14 +656,21 @@ class FigureResult:
     notes: list[str]
 
 
-def plot_figure(frame: pd.DataFrame, figure_id: str, out_dir: str | Path, fmt: str = "png",
+def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str | Path, fmt: str = "png",
                 smooth: int | None = None) -> FigureResult:
-    """Draw one figure from a loaded frame into ``out_dir/fig<id>.<fmt>`` (``smooth``: the curves' window in
-    points; None: the figure's default)."""
-    spec, fmt = get_figure(figure_id), check_format(fmt)
+    """Draw one figure (an id of FIGURES, or a spec of its own) from a loaded frame into
+    ``out_dir/fig<id>.<fmt>`` (``smooth``: the curves' window in points; None: the figure's default)."""
+    spec = figure_id if isinstance(figure_id, FigureSpec) else get_figure(figure_id)
+    fmt = check_format(fmt)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"fig{spec.id}.{fmt}"
+    if spec.kind == "sweep":
+        from .sweep_figure import plot_sweep, sweep_data
+
+        sweep = sweep_data(frame, spec)
+        plot_sweep(sweep, path)
+        return FigureResult(spec.id, path, sweep.partial, sweep.empty, sweep.missing_lines(), sweep.notes())
     if spec.kind == "final":
         final = final_data(frame, spec)
         plot_final(final, path)
@@ -680,7 +696,8 @@ def make_figures(results_dir: str | Path, figure_ids=None, fmt: str = "png", fra
     """Draw figures (default: all) from ``<results>/runs`` into ``<results>/figures``."""
     ids = list(figure_ids) if figure_ids else list(FIGURES)
     for figure_id in ids:
-        get_figure(figure_id)  # fail on a bad id before drawing anything
+        if not isinstance(figure_id, FigureSpec):
+            get_figure(figure_id)  # fail on a bad id before drawing anything
     check_format(fmt)
     if smooth is not None:
         check_smooth(smooth)

@@ -128,6 +128,22 @@ def _claim1(published: bool) -> tuple[Test, ...]:
             tests.append(Test(f"{f}: DHER > {name}", "greater", "final", ((f, "dher"),), (cell,)))
     return tuple(tests)
 
+_CLAIM5 = (Test(f"fig 4: DHER success at epoch 5 > {WORKS}", "above", 5.0, (("4", "dher"),), threshold=WORKS),
+           Test("final DHER: v=0.001 (fig 4) > v=0.011 (fig 3a)", "greater", "final", (("4", "dher"),),
+                (("3a", "dher"),), note="paper: about +0.15"))
+
+
+def _claim6(published: bool) -> tuple[Test, ...]:
+    def c(method):
+        return ("5", method, PUBLISHED) if published else ("5", method)
+
+    name = " as published" if published else ""
+    return (Test("final DHER: v=0.011 (fig 3a) > v=0.016 (fig 5)", "greater", "final", (("3a", "dher"),),
+                 (("5", "dher"),)),
+            Test(f"fig 5: DDPG{name} AUC < {ZERO}", "below", "auc", (c("plain"),), threshold=ZERO),
+            Test(f"fig 5: DDPG+HER{name} AUC < {ZERO}", "below", "auc", (c("her"),), threshold=ZERO))
+
+
 def _claim7(variant: str | None) -> tuple[Test, ...]:
     """Claim 7's tests on Figure 6's cells, all of one TD loss (None: the grid's own, Huber)."""
     def c(method):
@@ -194,18 +210,17 @@ CLAIMS: tuple[Claim, ...] = (
                    "DHER sees the live goal in both readings (the companion code's rollout), so both verdicts rest "
                    "on the same runs."),)),
     Claim(5, "v = 0.001: DHER reaches a good result around epoch 5, about 15% better than at v = 0.011.",
-          (Test(f"fig 4: DHER success at epoch 5 > {WORKS}", "above", 5.0, (("4", "dher"),), threshold=WORKS),
-           Test("final DHER: v=0.001 (fig 4) > v=0.011 (fig 3a)", "greater", "final", (("4", "dher"),),
-                (("3a", "dher"),), note="paper: about +0.15")),
+          _CLAIM5,
           f"success at epoch 5 above {WORKS} (\"a good result\"), and final success at 0.001 above that at 0.011 "
-          "(the direction is tested; the size is shown against the paper's +0.15)."),
+          "(the direction is tested; the size is shown against the paper's +0.15).",
+          (Reading(AS_PUBLISHED, _CLAIM5, "DHER sees the live goal in both readings (the companion code's rollout), "
+                                          "so both verdicts rest on the same runs."),)),
     Claim(6, "v = 0.016: DHER is worse than at 0.011; DDPG and DDPG+HER stay at 0.",
-          (Test("final DHER: v=0.011 (fig 3a) > v=0.016 (fig 5)", "greater", "final", (("3a", "dher"),),
-                (("5", "dher"),)),
-           Test(f"fig 5: DDPG AUC < {ZERO}", "below", "auc", (("5", "plain"),), threshold=ZERO),
-           Test(f"fig 5: DDPG+HER AUC < {ZERO}", "below", "auc", (("5", "her"),), threshold=ZERO)),
+          _claim6(published=False),
           f"final success of DHER lower at 0.016 than at 0.011; \"stay at 0\": mean success over the whole "
-          f"training (AUC) below {ZERO}."),
+          f"training (AUC) below {ZERO}; every method sees the live goal.",
+          (Reading(AS_PUBLISHED, _claim6(published=True),
+                   "the same 3 tests with DDPG and DDPG+HER as published (the goal read at reset), DHER live."),)),
     Claim(7, "Dy-Snake: DHER best; DQN better than DQN+HER; HER fails; DQN approaches DHER around 800 episodes; "
              "dense rewards help early but not in the long run.",
           _claim7(None),
@@ -547,7 +562,7 @@ def write_report(results_dir: str | Path, fmt: str = "png") -> ReportResult:
     results_dir = Path(results_dir)
     frame = load(results_dir)
     drawn = make_figures(results_dir, fmt=fmt, frame=frame)
-    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task is not None}
+    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.kind == "curves"}
     claims = evaluate_claims(figures)
     hypothesis = [evaluate_test(t, figures) for t in HYPOTHESIS]
     text = render_markdown(results_dir, frame, figures, claims, drawn, fmt, hypothesis)
@@ -871,10 +886,10 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "## Verdicts",
         "",
         "*Like for like*: every method sees the live goal; on Dy-Snake every DQN trains with the companion's Huber "
-        "loss, which is also how the paper's code ran. *As published*: the four DDPG baselines read the goal at reset, "
-        "as the paper's OpenAI Baselines did, beside DHER live (claims about Figure 3 only). *Squared TD loss*: "
-        "every Dy-Snake cell with DQN's TD loss squared, which keeps Q bounded (claims 7 and 8 "
-        "only).",
+        "loss, which is also how the paper's code ran. *As published*: the DDPG baselines (all four in Figure 3, "
+        "DDPG and DDPG+HER in Figures 4 and 5) read the goal at reset, as the paper's OpenAI Baselines did, beside "
+        "DHER live (claims about Figures 3 to 5 only). *Squared TD loss*: every Dy-Snake cell with DQN's TD loss "
+        "squared, which keeps Q bounded (claims 7 and 8 only).",
         "",
         "| claim | " + " | ".join(READINGS) + " |", "|---" * (len(READINGS) + 1) + "|",
         *[f"| {c.claim.number}. {c.claim.text} | "
@@ -892,6 +907,11 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
             out += [f"![{spec.title}](figures/{result.path.name})", ""]
         if spec.kind == "overview":
             out += ["Final success per method, task and velocity over every stored run (complete runs only).", ""]
+        elif spec.kind == "sweep":
+            from .sweep_figure import sweep_data, sweep_table
+
+            out += ["Per cell and goal velocity: final success and AUC, mean [95% CI] over complete seeds (the "
+                    "curves are Figures 4, 3a and 5).", "", *sweep_table(sweep_data(frame, spec)), ""]
         elif spec.kind == "final":
             out += ["Final success of each complete run and the mean with its interval, per task; the numbers are in "
                     "\"Why the paper's Figure 3 looks as it does\".", ""]

@@ -21,7 +21,7 @@ first.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
 
@@ -223,30 +223,30 @@ def _check_types(path: Path, data: dict) -> None:
             raise ValueError(f"grid {path}: '{key}' must list at least one entry")
 
 
-# factor -> the paper's defaults for a one-factor sweep (task, values, methods)
-SWEEPS = {"velocity": ("dy-reaching", (0.001, 0.011, 0.016), ("plain", "her", "herplus", "dher"))}
+# factor -> the shipped grid whose cells a one-factor sweep of it runs by default (the paper's)
+SWEEPS = {"velocity": "velocity"}
 
 
 def sweep_grid(factor: str, task: str | None = None, values: str | None = None, methods: str | None = None,
-               seeds: int = 5) -> Grid:
-    """A one-factor grid built on the fly; ``values`` and ``methods`` are comma-separated."""
+               seeds: int | None = None) -> Grid:
+    """A one-factor sweep: the factor's shipped grid (``SWEEPS``: its schedule and variants, the baselines as
+    published among them), with the task, the values (comma-separated) and the methods (comma-separated; a
+    variant keeps those of its methods still swept) it is given instead of the grid's."""
     if factor not in SWEEPS:
         raise ValueError(f"unknown factor {factor!r}; choose one of {', '.join(SWEEPS)}")
-    default_task, default_values, default_methods = SWEEPS[factor]
-    parsed = default_values
+    base = load_grid(SWEEPS[factor])
+    parsed = base.velocities
     if values is not None:
         try:
             parsed = tuple(float(v) for v in values.split(","))
         except ValueError:
             raise ValueError(f"values must be comma-separated numbers, got {values!r}") from None
-    names = default_methods if methods is None else tuple(m.strip() for m in methods.split(","))
-    return Grid(
-        name=f"sweep-{factor}",
-        tasks=(get_task(task or default_task).name,),
-        methods=tuple(get_method(m).name for m in names),
-        velocities=tuple(check_positive("velocity", v) for v in parsed),
-        seeds=seeds,
-    )
+    names = base.methods if methods is None else tuple(get_method(m.strip()).name for m in methods.split(","))
+    variants = tuple(replace(v, methods=kept) for v in base.variants
+                     if (kept := tuple(m for m in v.methods if m in names)))
+    return replace(base, name=f"sweep-{factor}", tasks=(get_task(task).name,) if task else base.tasks,
+                   methods=names, velocities=tuple(check_positive("velocity", v) for v in parsed),
+                   seeds=base.seeds if seeds is None else seeds, variants=variants, source="")
 
 
 def expand(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False,
