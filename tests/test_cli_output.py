@@ -26,9 +26,12 @@ def _invoke(*args, **kwargs):
 
 @pytest.fixture()
 def results(tmp_path):
-    """A results folder with two committed (finished) runs copied in."""
+    """A results folder with two committed (finished) runs copied in: their committed files only, so a model or
+    checkpoint that training left in this checkout does not change what the tests see."""
     for run in sorted(p for p in COMMITTED.iterdir() if (p / store.METRICS).exists())[:2]:
-        shutil.copytree(run, tmp_path / "runs" / run.name)
+        (tmp_path / "runs" / run.name).mkdir(parents=True)
+        for name in (store.CONFIG, store.METRICS):
+            shutil.copy2(run / name, tmp_path / "runs" / run.name / name)
     return tmp_path
 
 

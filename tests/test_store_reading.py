@@ -22,9 +22,12 @@ COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
 
 @pytest.fixture()
 def results(tmp_path):
-    """A results folder with one committed (finished) run copied in."""
+    """A results folder with one committed (finished) run copied in: its committed files only (not a model that
+    training left in this checkout)."""
     run = sorted(p for p in COMMITTED.iterdir() if (p / store.METRICS).exists())[0]
-    shutil.copytree(run, tmp_path / "runs" / run.name)
+    (tmp_path / "runs" / run.name).mkdir(parents=True)
+    for name in (store.CONFIG, store.METRICS):
+        shutil.copy2(run / name, tmp_path / "runs" / run.name / name)
     return tmp_path, run.name
 
 
