@@ -59,7 +59,7 @@ def test_installed_wheel_runs_the_cli_from_another_directory(wheel, tmp_path):
     assert (version.returncode, version.stdout.strip()) == (0, f"dherbench {dherbench.__version__}")
     plan = dherbench_cli("run", "fig3", "--dry-run")
     assert plan.returncode == 0, plan.stderr
-    assert "fig3: 105 runs" in plan.stdout
+    assert "fig3: 135 runs" in plan.stdout
     unknown = dherbench_cli("run", "fig9")
     assert unknown.returncode == 2
     assert "choose one of fig3, full, goalview, herplus, snake, velocity or give a path" in unknown.stderr

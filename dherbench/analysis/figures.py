@@ -568,26 +568,37 @@ def _row_label(method: str) -> str:
     return a if a == b else f"{a} / {b}"
 
 
+class FigureParts:
+    """A figure made of several curve figures' data (per task, per velocity): partial, empty, what is missing."""
+
+    def parts(self) -> list[tuple[str, FigureData]]:
+        """(the label its lines carry, its data), in the figure's order."""
+        raise NotImplementedError
+
+    @property
+    def partial(self) -> bool:
+        return any(d.partial for _, d in self.parts())
+
+    @property
+    def empty(self) -> bool:
+        return all(d.empty for _, d in self.parts())
+
+    def missing_lines(self) -> list[str]:
+        return [f"{label}: {line}" for label, d in self.parts() for line in d.missing_lines()]
+
+    def notes(self) -> list[str]:
+        return [f"{label}: {line}" for label, d in self.parts() for line in d.notes]
+
+
 @dataclass
-class FinalData:
+class FinalData(FigureParts):
     """A final-success figure: per task, the figure data of its cells (scored over complete runs)."""
 
     spec: FigureSpec
     tasks: dict[str, FigureData]
 
-    @property
-    def partial(self) -> bool:
-        return any(d.partial for d in self.tasks.values())
-
-    @property
-    def empty(self) -> bool:
-        return all(d.empty for d in self.tasks.values())
-
-    def missing_lines(self) -> list[str]:
-        return [f"{get_task(t).paper_name}: {line}" for t, d in self.tasks.items() for line in d.missing_lines()]
-
-    def notes(self) -> list[str]:
-        return [f"{get_task(t).paper_name}: {line}" for t, d in self.tasks.items() for line in d.notes]
+    def parts(self) -> list[tuple[str, FigureData]]:
+        return [(get_task(t).paper_name, d) for t, d in self.tasks.items()]
 
 
 def final_data(frame: pd.DataFrame, spec: FigureSpec) -> FinalData:

@@ -21,33 +21,22 @@ import pandas as pd
 
 from ..environments import get_task
 from . import stats
-from .figures import (FIGURES, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureSpec, MethodData, _figure,
-                      _footnote, _save, _style, figure_data, final_scores)
+from .figures import (FIGURES, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec, MethodData,
+                      _figure, _footnote, _save, _style, figure_data, final_scores)
 
 # (metric, the panel's axis label)
 SWEEP_METRICS = (("final", "final test success"), ("auc", "AUC (mean test success over training)"))
 
 
 @dataclass
-class SweepData:
+class SweepData(FigureParts):
     """A sweep figure's data: per velocity, the figure data of its cells at that velocity."""
 
     spec: FigureSpec
     points: dict[float, FigureData]
 
-    @property
-    def partial(self) -> bool:
-        return any(d.partial for d in self.points.values())
-
-    @property
-    def empty(self) -> bool:
-        return all(d.empty for d in self.points.values())
-
-    def missing_lines(self) -> list[str]:
-        return [f"v={v:g}: {line}" for v, d in self.points.items() for line in d.missing_lines()]
-
-    def notes(self) -> list[str]:
-        return [f"v={v:g}: {line}" for v, d in self.points.items() for line in d.notes]
+    def parts(self) -> list[tuple[str, FigureData]]:
+        return [(f"v={v:g}", d) for v, d in self.points.items()]
 
     def cells(self) -> list[tuple[str, str | None, str]]:
         """(method, variant, legend) of every line, in the figure's order."""
