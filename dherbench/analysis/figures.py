@@ -610,6 +610,17 @@ def final_scores(m: MethodData) -> np.ndarray:
     return run_final_scores(m.complete_curves())
 
 
+def mean_interval(values: np.ndarray) -> tuple[float, float, float] | None:
+    """(mean, low, high) of per-run scores: a 95% bootstrap CI from MIN_SEEDS_FOR_CI seeds on, the seeds' range
+    below; None: no run."""
+    if len(values) == 0:
+        return None
+    if len(values) >= MIN_SEEDS_FOR_CI:
+        estimate = stats.mean(values)
+        return estimate.value, estimate.low, estimate.high
+    return float(np.mean(values)), float(values.min()), float(values.max())
+
+
 def plot_final(data: FinalData, path: Path) -> None:
     """Per task a group of cells: each complete run's final success (dots) and their mean with its interval."""
     plt = _figure()
@@ -634,9 +645,7 @@ def plot_final(data: FinalData, path: Path) -> None:
             if len(scores) == 0:  # in the legend all the same, so that a partial figure names every cell
                 ax.plot([x], [0.0], marker="x", color=color, markersize=4, linestyle="none", label=label)
                 continue
-            estimate = stats.mean(scores) if len(scores) >= MIN_SEEDS_FOR_CI else None
-            low, high = (estimate.low, estimate.high) if estimate is not None else (scores.min(), scores.max())
-            center = float(np.mean(scores))
+            center, low, high = mean_interval(scores)
             ax.errorbar([x], [center], yerr=[[center - low], [high - center]], color=color, marker=marker,
                         markerfacecolor=face or color, markersize=7, capsize=3, lw=1.5, label=label, zorder=3)
             ax.scatter(np.full(len(scores), x) + 0.02, scores, s=8, color=color, alpha=0.5, zorder=2)

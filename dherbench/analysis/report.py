@@ -293,7 +293,8 @@ def _group_missing(missing: list[tuple[str, str, str]]) -> str:
                      for why, figs in groups.items())
 
 
-def _run_scores(x: np.ndarray, y: np.ndarray, metric) -> float:
+def run_score(x: np.ndarray, y: np.ndarray, metric) -> float:
+    """One run's score: ``metric`` final, auc, early, or the success at an x value (NaN where it does not reach)."""
     keep = ~np.isnan(y)
     x, y = x[keep], y[keep]
     if metric == "final":
@@ -315,7 +316,7 @@ def cell_scores(data: FigureData, method: str, metric, variant: str | None = Non
     m = data.cell(method, variant)
     if m is None:
         return np.zeros(0)
-    return np.array([_run_scores(m.x, m.matrix[i], metric) for i, c in enumerate(m.complete) if c])
+    return np.array([run_score(m.x, m.matrix[i], metric) for i, c in enumerate(m.complete) if c])
 
 
 def _legend(data: FigureData, method: str, variant: str | None = None) -> str:
@@ -683,7 +684,7 @@ def _snake_q_table(frame: pd.DataFrame, figures: dict[str, FigureData]) -> list[
         if not done:
             lines.append(f"| {m.legend} | none | - | - | [{low:.0f}, {high:.0f}] | - |")
             continue
-        finals = [_run_scores(m.x, m.matrix[i], "final") for _, i in done]
+        finals = [run_score(m.x, m.matrix[i], "final") for _, i in done]
         qs = [_q_at_end(frame, m.run_ids[i]) for _, i in done]
         outside = sum(not low <= q <= high for q in qs if math.isfinite(q))
         lines.append(f"| {m.legend} | {', '.join(str(seed) for seed, _ in done)} | "

@@ -21,8 +21,8 @@ import pandas as pd
 
 from ..environments import get_task
 from . import stats
-from .figures import (FIGURES, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec, MethodData,
-                      _figure, _footnote, _save, _style, figure_data, final_scores)
+from .figures import (FIGURES, FINAL_FRACTION, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec,
+                      MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval)
 
 # (metric, the panel's axis label)
 SWEEP_METRICS = (("final", "final test success"), ("auc", "AUC (mean test success over training)"))
@@ -68,20 +68,10 @@ def sweep_data(frame: pd.DataFrame, spec: FigureSpec) -> SweepData:
 
 
 def scores(m: MethodData, metric: str) -> np.ndarray:
-    """Per complete run of a cell: its final success or its AUC (as the report scores them)."""
-    if metric == "final":
-        return final_scores(m)
-    return np.array([stats.normalised_auc(m.x[~np.isnan(c)], c[~np.isnan(c)]) for c in m.complete_curves()])
+    """Per complete run of a cell: its final success or its AUC, scored as the report scores them."""
+    from .report import run_score
 
-
-def interval(values: np.ndarray) -> tuple[float, float, float] | None:
-    """(mean, low, high): a bootstrap CI from MIN_SEEDS_FOR_CI seeds on, the seeds' range below; None: no run."""
-    if len(values) == 0:
-        return None
-    if len(values) >= MIN_SEEDS_FOR_CI:
-        estimate = stats.mean(values)
-        return estimate.value, estimate.low, estimate.high
-    return float(np.mean(values)), float(values.min()), float(values.max())
+    return np.array([run_score(m.x, curve, metric) for curve in m.complete_curves()])
 
 
 def plot_sweep(data: SweepData, path: Path) -> None:
@@ -93,7 +83,6 @@ def plot_sweep(data: SweepData, path: Path) -> None:
     velocities = list(data.points)
     span = (max(velocities) - min(velocities)) if len(velocities) > 1 else 1.0
     cells = data.cells()
-    handles = []
     for ax, (metric, label) in zip(axes, SWEEP_METRICS):
         ax.set_xlabel("goal velocity (m per step)")
         ax.set_ylabel(label)
@@ -109,7 +98,7 @@ def plot_sweep(data: SweepData, path: Path) -> None:
             offset = span * 0.02 * (k - (len(cells) - 1) / 2)  # side by side, so equal means stay visible
             xs, means, lows, highs = [], [], [], []
             for v, point in data.points.items():
-                found = interval(scores(point.cell(method, variant), metric))
+                found = mean_interval(scores(point.cell(method, variant), metric))
                 if found is not None:
                     xs.append(v + offset)
                     means.append(found[0])
@@ -128,7 +117,7 @@ def plot_sweep(data: SweepData, path: Path) -> None:
     if not data.empty:  # the cells in the figure's order
         axes[-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7,
                         framealpha=0.85, borderaxespad=0.0)
-    footer = ("per run: final success (mean over the last 10% of epochs) and AUC (area under the test-success curve "
+    footer = (f"per run: final success (mean over the last {FINAL_FRACTION:.0%} of epochs) and AUC (area under the test-success curve "
               f"over its span); points: the mean over complete runs; bars: a 95% bootstrap CI from "
               f"{MIN_SEEDS_FOR_CI} seeds on, the seeds' range below; cells side by side at each velocity")
     missing = data.missing_lines()
