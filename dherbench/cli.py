@@ -232,13 +232,15 @@ def _say_train_interrupted(config, out: Path, code: int) -> None:
 
 
 def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool, recorded: bool = False):
-    """The grid and its runs; ``recorded``: their ids from an earlier resolution where one is recorded (no torch)."""
+    """The grid and its runs; ``recorded``: (cell, run) pairs, the ids from an earlier resolution where one is
+    recorded (no torch)."""
     from .experiment.grid import expand, load_grid
-    from .experiment.run_ids import expand_recorded
+    from .experiment.run_ids import expand_recorded_cells
 
     try:
         grid = load_grid(grid_name)
-        runs, skipped = (expand_recorded if recorded else expand)(grid, seeds=seeds, epochs=epochs, smoke=smoke)
+        runs, skipped = (expand_recorded_cells if recorded else expand)(grid, seeds=seeds, epochs=epochs,
+                                                                         smoke=smoke)
     except ValueError as error:
         _fail(str(error))
     return grid, runs, skipped
@@ -487,32 +489,43 @@ def status(
     problems: list[str] = []
     if grid is None:
         runs, problems = stored_runs(out)
-        name = str(out)
+        name, variants, readings = str(out), [None] * len(runs), [""] * len(runs)
     else:
-        spec, runs, _ = _grid_runs(grid, seeds, epochs, smoke, recorded=True)
+        spec, cells, _ = _grid_runs(grid, seeds, epochs, smoke, recorded=True)
+        runs = [run for _, run in cells]
         name = spec.name + (" (smoke)" if smoke else "")
+        # which of a method's cells a run is: its variant (None: the grid's own cell), as the legend says it
+        variants = [cell.variant for cell, _ in cells]
+        readings = [spec.reading(cell.method, cell.variant) for cell, _ in cells]
     states, counts, left = plan(runs, out)
     spent = sum(s.cpu_s for s in states)
     if as_json:
         typer.echo(to_json({
             "results": str(out), "grid": None if grid is None else name,
-            "runs": [{"run_id": s.run_id, "task": c.task, "method": c.method, "algo": c.algo,
-                      "velocity": c.velocity, "seed": c.seed, "state": s.state, "epochs_done": s.epochs_done,
-                      "epochs": s.epochs, "cpu_s": s.cpu_s, "detail": s.detail} for c, s in zip(runs, states)],
+            "runs": [{"run_id": s.run_id, "task": c.task, "method": c.method, "variant": variant, "reading": reading,
+                      "algo": c.algo, "velocity": c.velocity, "seed": c.seed, "state": s.state,
+                      "epochs_done": s.epochs_done, "epochs": s.epochs, "cpu_s": s.cpu_s, "detail": s.detail}
+                     for c, s, variant, reading in zip(runs, states, variants, readings)],
             "unreadable": problems, "counts": dict(sorted(counts.items())), "cpu_s_spent": spent,
             "cpu_s_left": left}))
         return
     console.print(f"{name}: {len(runs)} runs", markup=False, highlight=False)
     table = Table(box=None, pad_edge=False)
-    for column in ("run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU time"):
+    has_variants = any(variants)  # a grid with [variants.NAME]: its name tells a method's cells apart
+    columns = ("run_id", "task", "method", *(("variant",) if has_variants else ()), "velocity", "seed", "state",
+               "epochs", "CPU time")
+    for column in columns:
         table.add_column(column, no_wrap=True, justify="right" if column in ("velocity", "seed", "epochs",
                                                                               "CPU time") else "left")
     colours = {"done": "green", "running": "cyan", "partial": "yellow", "failed": "red", "corrupt": "red"}
-    for config, s in zip(runs, states):
+    for config, s, variant in zip(runs, states, variants):
         colour = colours.get(s.state, "default")
-        table.add_row(s.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
-                      f"[{colour}]{s.state}[/{colour}]", f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
-    console.print(table)
+        table.add_row(s.run_id, config.task, config.method, *((variant or "",) if has_variants else ()),
+                      f"{config.velocity:g}", str(config.seed), f"[{colour}]{s.state}[/{colour}]",
+                      f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
+    # a terminal gets its own width; a pipe or a log the table's whole width, never an ellipsis
+    natural = console.measure(table, options=console.options.update_width(10_000)).maximum
+    (console if console.is_terminal else Console(width=natural)).print(table)
     for s in states:
         if s.detail:
             console.print(f"{s.run_id} {s.state}: {s.detail}", markup=False, highlight=False)

@@ -89,6 +89,31 @@ def test_status_in_a_pipe_shows_whole_run_ids_and_task_names_within_80_columns(r
         assert any(folder.name in line and f" {config['task']} " in line and " done " in line for line in lines)
 
 
+def test_status_of_a_grid_with_variants_names_each_runs_variant_whole_in_a_pipe(tmp_path):
+    """A variant's runs share task, method, velocity and seed with the grid's own: the variant tells them apart."""
+    from dherbench.experiment.grid import expand_cells, load_grid
+
+    grid = load_grid("goalview")
+    args = ("status", "goalview", "--smoke", "--results", str(tmp_path))
+    rows = json.loads(_invoke(*args, "--json").output)["runs"]
+    pairs, _ = expand_cells(grid, smoke=True)
+    assert [r["run_id"] for r in rows] == [config.run_id for _, config in pairs]
+    assert [r["variant"] for r in rows] == [cell.variant for cell, _ in pairs]
+    assert {r["reading"] for r in rows} == {"live goal", "as published, goal at reset", ""}  # dher: no variant
+    result = _invoke(*args)
+    assert result.exit_code == 0 and "…" not in result.output, result.output
+    header = result.output.splitlines()[1].split()
+    assert header[:4] == ["run_id", "task", "method", "variant"]
+    for row in rows:
+        [line] = [line for line in result.output.splitlines() if line.startswith(row["run_id"])]
+        assert line.split()[3] == (row["variant"] or "0.011"), line  # the grid's own cell: an empty variant
+
+
+def test_status_without_variants_has_no_variant_column(results):
+    header = _invoke("status", "--results", str(results)).output.splitlines()[1]
+    assert header.split() == ["run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU", "time"]
+
+
 @pytest.mark.parametrize("method, dher_columns", [("plain", False), ("her", False), ("dher", True)])
 def test_the_epoch_line_shows_what_the_method_has(tmp_path, method, dher_columns):
     result = _invoke("train", "--task", "dy-snake", "--method", method, "--epochs", "1", "--episodes-per-epoch", "2",

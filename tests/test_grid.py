@@ -300,3 +300,10 @@ def test_a_directory_as_the_grid_path_is_a_one_line_error(tmp_path):
     folder.mkdir()
     result = CliRunner().invoke(app, ["run", str(folder), "--dry-run", "--results", str(tmp_path / "r")])
     assert result.exit_code == 2 and f"grid {folder} is a directory" in result.output, result.output
+
+
+def test_a_cells_reading_is_its_variants_label_or_the_base_label_where_the_method_has_variants():
+    grid = load_grid("goalview")
+    assert grid.reading("her", "published") == "as published, goal at reset"
+    assert grid.reading("her", None) == "live goal"
+    assert grid.reading("dher", None) == ""  # DHER runs in one reading only

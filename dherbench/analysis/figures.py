@@ -185,11 +185,8 @@ def figure_cells(spec: FigureSpec, grid) -> list[tuple[str, object]]:
 def cell_legend(method: str, algo: str, variant, grid) -> str:
     """A curve's legend name: the method's, and which variant where its grid runs the method in several."""
     name = legend_name(method, algo)
-    if variant is not None:
-        return f"{name} ({variant.label})"
-    if grid is not None and grid.variants_of(method) and grid.base_label:
-        return f"{name} ({grid.base_label})"
-    return name
+    reading = variant.label if variant is not None else grid.reading(method, None) if grid is not None else ""
+    return f"{name} ({reading})" if reading else name
 
 
 @dataclass

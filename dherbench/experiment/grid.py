@@ -88,6 +88,13 @@ class Grid:
     def variants_of(self, method: str) -> tuple[Variant, ...]:
         return tuple(v for v in self.variants if method in v.methods)
 
+    def reading(self, method: str, variant: str | None) -> str:
+        """Which of a method's cells this is, as a legend says it: the variant's label, the grid's
+        ``base_label`` for its own cell where the method also runs in variants, else ""."""
+        if variant is not None:
+            return next(v.label for v in self.variants if v.name == variant)
+        return self.base_label if self.variants_of(method) else ""
+
 
 def available_grids() -> list[str]:
     """The names of the shipped grids (``dherbench/sweeps/*.toml``)."""

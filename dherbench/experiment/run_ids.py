@@ -23,7 +23,7 @@ from pathlib import Path
 
 from . import provenance, store
 from .config import RunConfig, StoredRun, canonical
-from .grid import Grid, expand
+from .grid import Cell, Grid, expand, expand_cells
 
 # the distributions whose classes or defaults a resolved configuration reads
 LIBRARIES = ("stable-baselines3", "torch", "gymnasium", "gymnasium-robotics", "mujoco", "numpy")
@@ -53,7 +53,15 @@ def expand_recorded(grid: Grid, seeds: int | None = None, epochs: int | None = N
                     ) -> tuple[list[StoredRun], list[str]]:
     """``grid.expand`` (the same runs, ids and order, the same one-line errors), as ``StoredRun``s; from the
     record of an earlier resolution when it holds every request, else resolved now and recorded."""
-    requests, skipped = expand(grid, seeds=seeds, epochs=epochs, smoke=smoke, resolve=False)
+    cells, skipped = expand_recorded_cells(grid, seeds, epochs, smoke)
+    return [run for _, run in cells], skipped
+
+
+def expand_recorded_cells(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False
+                          ) -> tuple[list[tuple[Cell, StoredRun]], list[str]]:
+    """``expand_recorded``, with the cell each run belongs to (as ``grid.expand_cells``)."""
+    pairs, skipped = expand_cells(grid, seeds=seeds, epochs=epochs, smoke=smoke, resolve=False)
+    requests = [request for _, request in pairs]
     how = resolver()
     path = records_folder() / f"{how['key']}.json"
     runs = _read(path)
@@ -63,9 +71,9 @@ def expand_recorded(grid: Grid, seeds: int | None = None, epochs: int | None = N
         runs.update({key: asdict(_stored(r.resolved())) for key, r in zip(keys, requests)})
         _write(path, {**how, "runs": runs})
     unique = {}
-    for key in keys:
+    for key, (cell, _) in zip(keys, pairs):
         run = StoredRun(**runs[key])
-        unique.setdefault(run.run_id, run)  # as expand: runs unique by id, in grid order
+        unique.setdefault(run.run_id, (cell, run))  # as expand: runs unique by id, in grid order
     return list(unique.values()), skipped
 
 
