@@ -288,7 +288,7 @@ def _execute(grid_name: str, smoke: bool, runs, skipped, results: Path | None, j
     except ValueError as error:
         _fail(str(error))
     jobs = jobs or os.cpu_count() or 1
-    progress = _Progress(name, todo, out, jobs, left)
+    progress = _Progress(name, todo, out, jobs)
     try:
         with progress:
             results = launch(todo, out, jobs, launcher, force=force, ray_address=address, on_update=progress.update)
@@ -332,12 +332,14 @@ class _Progress:
 
     HEARTBEAT_S = 60.0
 
-    def __init__(self, name: str, todo, out: Path, jobs: int, left: float):
-        self.name, self.todo, self.out, self.jobs, self.left = name, todo, out, jobs, left
+    def __init__(self, name: str, todo, out: Path, jobs: int):
+        from .experiment.plan import Pace
+
+        self.name, self.todo, self.out, self.jobs = name, todo, out, jobs
+        self.pace = Pace(todo, out, jobs)
         self.by_id = {c.run_id: c for c in todo}
         self.reported = 0
-        self.started = time.monotonic()
-        self.last_beat = self.started
+        self.last_beat = time.monotonic()
         self.live = None
 
     def __enter__(self):
@@ -366,9 +368,8 @@ class _Progress:
 
     def _headline(self, finished: list[dict], running: int) -> str:
         failed = sum(r["status"] == "failed" for r in finished)
-        elapsed = time.monotonic() - self.started
-        share = len(finished) / len(self.todo)
-        eta = f"{(elapsed / share - elapsed) / 60:.0f} min" if share > 0 else f"~{self.left / self.jobs / 60:.0f} min"
+        minutes, measured = self.pace.minutes_left({r["run_id"]: r["status"] for r in finished})
+        eta = f"{'' if measured else '~'}{minutes:.0f} min"
         return (f"{self.name}: done {len(finished) - failed}/{len(self.todo)}, running {running}, failed {failed}, "
                 f"ETA {eta}")
 

@@ -56,3 +56,38 @@ def test_status_cpu_time_is_the_recorded_cpu_time(tmp_path):
     config = _config()
     _store_run(tmp_path, config, epochs=3, cpu_s=25.0, wall_s=80.0)
     assert store.metrics_summary(store.run_dir(tmp_path, config.run_id) / store.METRICS) == (3, 75.0)
+
+
+class _Clock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_the_eta_follows_finished_epochs_not_finished_runs(tmp_path):
+    # a run resumed at epoch 8 of 10 finishes first: half the runs done, a sixth of the work
+    resumed, fresh = _config(seed=0), _config(seed=1)
+    _store_run(tmp_path, resumed, epochs=8, cpu_s=30.0, wall_s=30.0)
+    clock = _Clock()
+    pace = plan.Pace([resumed, fresh], tmp_path, jobs=2, clock=clock)
+    assert pace.minutes_left({}) == (pytest.approx((2 + 10) * 30.0 / 2 / 60), False)  # nothing finished yet
+    clock.now = 60.0
+    _store_run(tmp_path, resumed, epochs=10, cpu_s=30.0, wall_s=30.0)
+    _store_run(tmp_path, fresh, epochs=2, cpu_s=30.0, wall_s=30.0)
+    # 4 epochs in 60 s; 8 epochs left: 120 s
+    assert pace.minutes_left({resumed.run_id: "done"}) == (pytest.approx(2.0), True)
+
+
+def test_the_eta_keeps_counting_between_finishes_and_drops_a_failed_runs_work(tmp_path):
+    first, second = _config(seed=0), _config(seed=1)
+    clock = _Clock()
+    pace = plan.Pace([first, second], tmp_path, jobs=1, clock=clock)
+    pace.REFRESH_S = 0.0
+    clock.now = 100.0
+    _store_run(tmp_path, first, epochs=5, cpu_s=30.0, wall_s=30.0)
+    assert pace.minutes_left({}) == (pytest.approx(100 * 15 / 5 / 60), True)
+    clock.now = 120.0
+    _store_run(tmp_path, first, epochs=6, cpu_s=30.0, wall_s=30.0)  # failed after epoch 6: its 4 never run
+    assert pace.minutes_left({first.run_id: "failed"}) == (pytest.approx(120 * 10 / 6 / 60), True)

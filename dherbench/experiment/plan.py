@@ -11,6 +11,7 @@ stored before ``cpu_s`` was recorded have only wall time and are left out).
 
 from __future__ import annotations
 
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -75,16 +76,62 @@ def seconds_per_episode(speed: dict[tuple, float], config: RunConfig) -> float:
     return FALLBACK_S_PER_EPISODE[config.algo]
 
 
+def cpu_seconds_left(configs: list[RunConfig], epochs_done: list[int], speed: dict[tuple, float]) -> float:
+    """CPU seconds the runs' unfinished epochs cost at ``speed``."""
+    return sum((c.epochs - done) * c.episodes_per_epoch * seconds_per_episode(speed, c)
+               for c, done in zip(configs, epochs_done))
+
+
 def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, float]:
     """(state of each run, count per state, CPU seconds left)."""
-    speed = measured_speed(out)
     states = [safe_state(c, out) for c in configs]
-    left = 0.0
-    for config, state in zip(configs, states):
-        if state.state == "done":
-            continue
-        left += (config.epochs - state.epochs_done) * config.episodes_per_epoch * seconds_per_episode(speed, config)
-    return states, Counter(s.state for s in states), left
+    epochs_done = [c.epochs if s.state == "done" else s.epochs_done for c, s in zip(configs, states)]
+    return states, Counter(s.state for s in states), cpu_seconds_left(configs, epochs_done, measured_speed(out))
+
+
+class Pace:
+    """A running grid's time left: the plan's CPU work finished since the start, per wall second, applied
+    to the work still left.
+
+    Finished runs make a poor clock: a resumed run finishes early, and between finishes their count
+    stands still while time passes. Finished epochs, each weighed by its planned cost (speed fixed at
+    the start, so that runs landing meanwhile do not move the yardstick), move with the work.
+    """
+
+    REFRESH_S = 10.0  # the progress display asks twice a second; run states are read this often at most
+
+    def __init__(self, configs: list[RunConfig], out: str | Path, jobs: int, clock=time.monotonic):
+        self.configs, self.out, self.jobs, self.clock = configs, out, jobs, clock
+        speed = measured_speed(out)
+        self.epoch_cost = [c.episodes_per_epoch * seconds_per_episode(speed, c) for c in configs]
+        states = [safe_state(c, out) for c in configs]
+        # A run done at the start is in a grid's work only under --force, which retrains it from epoch 0.
+        self.forced = {c.run_id for c, s in zip(configs, states) if s.state == "done"}
+        self.done_at_start = self._epochs_done(states, set())
+        self.started = clock()
+        self._cached: tuple[float, tuple[float, bool]] | None = None
+
+    def _epochs_done(self, states: list[RunState], succeeded: set[str]) -> list[int]:
+        return [c.epochs if c.run_id in succeeded else
+                0 if c.run_id in self.forced and s.state == "done" else s.epochs_done  # forced: not restarted yet
+                for c, s in zip(self.configs, states)]
+
+    def minutes_left(self, finished: dict[str, str]) -> tuple[float, bool]:
+        """(minutes left, measured) given the finished runs' statuses by run id: from the pace so far
+        once an epoch has finished, else the plan's CPU time spread over the jobs."""
+        now = self.clock()
+        if self._cached is not None and now - self._cached[0] < self.REFRESH_S:
+            return self._cached[1]
+        states = [safe_state(c, self.out) for c in self.configs]
+        done = self._epochs_done(states, {i for i, status in finished.items() if status == "done"})
+        worked = sum(cost * (d - d0) for cost, d, d0 in zip(self.epoch_cost, done, self.done_at_start))
+        left = sum(cost * (c.epochs - d) for c, cost, d in zip(self.configs, self.epoch_cost, done)
+                   if c.run_id not in finished)
+        elapsed = now - self.started
+        estimate = ((elapsed * left / worked / 60, True) if worked > 0 and elapsed > 0 else
+                    (left / self.jobs / 60, False))
+        self._cached = (now, estimate)
+        return estimate
 
 
 def check_writable(out: str | Path) -> None:
