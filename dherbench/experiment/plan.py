@@ -102,8 +102,7 @@ class Pace:
 
     def __init__(self, configs: list[RunConfig], out: str | Path, jobs: int, clock=time.monotonic):
         self.configs, self.out, self.jobs, self.clock = configs, out, jobs, clock
-        speed = measured_speed(out)
-        self.epoch_cost = [c.episodes_per_epoch * seconds_per_episode(speed, c) for c in configs]
+        self.speed = measured_speed(out)
         states = [safe_state(c, out) for c in configs]
         # A run done at the start is in a grid's work only under --force, which retrains it from epoch 0.
         self.forced = {c.run_id for c, s in zip(configs, states) if s.state == "done"}
@@ -124,9 +123,10 @@ class Pace:
             return self._cached[1]
         states = [safe_state(c, self.out) for c in self.configs]
         done = self._epochs_done(states, {i for i, status in finished.items() if status == "done"})
-        worked = sum(cost * (d - d0) for cost, d, d0 in zip(self.epoch_cost, done, self.done_at_start))
-        left = sum(cost * (c.epochs - d) for c, cost, d in zip(self.configs, self.epoch_cost, done)
-                   if c.run_id not in finished)
+        worked = (cpu_seconds_left(self.configs, self.done_at_start, self.speed)
+                  - cpu_seconds_left(self.configs, done, self.speed))
+        unfinished = [(c, d) for c, d in zip(self.configs, done) if c.run_id not in finished]
+        left = cpu_seconds_left([c for c, _ in unfinished], [d for _, d in unfinished], self.speed)
         elapsed = now - self.started
         estimate = ((elapsed * left / worked / 60, True) if worked > 0 and elapsed > 0 else
                     (left / self.jobs / 60, False))
