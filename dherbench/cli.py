@@ -231,19 +231,30 @@ def _say_train_interrupted(config, out: Path, code: int) -> None:
     raise typer.Exit(code)
 
 
-def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool, recorded: bool = False):
-    """The grid and its runs; ``recorded``: (cell, run) pairs, the ids from an earlier resolution where one is
-    recorded (no torch)."""
-    from .experiment.grid import expand, load_grid
+def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+    """The grid and its runs, resolved with the training stack (as `run` launches them)."""
+    from .experiment.grid import expand
+
+    return _expanded(grid_name, expand, seeds, epochs, smoke)
+
+
+def _grid_cells(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+    """The grid and its (cell, run) pairs, the ids from an earlier resolution where one is recorded (no torch)."""
     from .experiment.run_ids import expand_recorded_cells
+
+    return _expanded(grid_name, expand_recorded_cells, seeds, epochs, smoke)
+
+
+def _expanded(grid_name: str, expansion, seeds: int | None, epochs: int | None, smoke: bool):
+    """``expansion`` of the named grid, a bad name or option a one-line error."""
+    from .experiment.grid import load_grid
 
     try:
         grid = load_grid(grid_name)
-        runs, skipped = (expand_recorded_cells if recorded else expand)(grid, seeds=seeds, epochs=epochs,
-                                                                         smoke=smoke)
+        found, skipped = expansion(grid, seeds=seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    return grid, runs, skipped
+    return grid, found, skipped
 
 
 def _hours(seconds: float) -> str:
@@ -492,7 +503,7 @@ def status(
         runs, problems = stored_runs(out)
         name, variants, readings = str(out), [None] * len(runs), [""] * len(runs)
     else:
-        spec, cells, _ = _grid_runs(grid, seeds, epochs, smoke, recorded=True)
+        spec, cells, _ = _grid_cells(grid, seeds, epochs, smoke)
         runs = [run for _, run in cells]
         name = spec.name + (" (smoke)" if smoke else "")
         # which of a method's cells a run is: its variant (None: the grid's own cell), as the legend says it

@@ -295,11 +295,11 @@ def test_a_run_id_record_is_another_for_another_library_version_and_an_unreadabl
     run_ids.resolver.cache_clear()
     assert run_ids.resolver()["key"] == key
     grid = load_grid("herplus")
-    runs, _ = run_ids.expand_recorded(grid, smoke=True)
+    runs = [run for _, run in run_ids.expand_recorded_cells(grid, smoke=True)[0]]
     record = run_ids.records_folder() / f"{key}.json"
     assert record.exists()
     record.write_text("{not json")
-    again, _ = run_ids.expand_recorded(grid, smoke=True)
+    again = [run for _, run in run_ids.expand_recorded_cells(grid, smoke=True)[0]]
     assert [r.run_id for r in again] == [r.run_id for r in runs] == [c.run_id for c in expand(grid, smoke=True)[0]]
     assert json.loads(record.read_text())["runs"]
 

@@ -49,17 +49,11 @@ def records_folder() -> Path:
     return Path(user_cache_dir("dherbench")) / "run-ids"
 
 
-def expand_recorded(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False
-                    ) -> tuple[list[StoredRun], list[str]]:
-    """``grid.expand`` (the same runs, ids and order, the same one-line errors), as ``StoredRun``s; from the
-    record of an earlier resolution when it holds every request, else resolved now and recorded."""
-    cells, skipped = expand_recorded_cells(grid, seeds, epochs, smoke)
-    return [run for _, run in cells], skipped
-
-
 def expand_recorded_cells(grid: Grid, seeds: int | None = None, epochs: int | None = None, smoke: bool = False
                           ) -> tuple[list[tuple[Cell, StoredRun]], list[str]]:
-    """``expand_recorded``, with the cell each run belongs to (as ``grid.expand_cells``)."""
+    """``grid.expand_cells`` (the same runs, ids and order, the same one-line errors), each run a ``StoredRun``
+    with its cell; from the record of an earlier resolution when it holds every request, else resolved now and
+    recorded."""
     pairs, skipped = expand_cells(grid, seeds=seeds, epochs=epochs, smoke=smoke, resolve=False)
     requests = [request for _, request in pairs]
     how = resolver()
