@@ -632,7 +632,7 @@ def _print_figures(drawn) -> None:
 @app.command(short_help="REPORT.md: score tables and claim verdicts")
 def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder")) -> None:
     """Write <results>/REPORT.md: per figure a score table, and a verdict on each of the paper's claims."""
-    from .analysis.report import write_report
+    from .analysis.report import READINGS, write_report
 
     _require_runs(results)
     try:
@@ -642,7 +642,9 @@ def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="resu
     except OSError as error:
         _fail_output(error, "the report")
     for claim in written.claims:
-        console.print(f"claim {claim.claim.number}: {claim.headline}", markup=False, highlight=False)
+        verdicts = "; ".join(f"{name}: {claim.reading_summary(name)}" for name in READINGS
+                             if claim.reading_headline(name) != "-")
+        console.print(f"claim {claim.claim.number}: {verdicts}", markup=False, highlight=False)
     console.print(f"report: {written.path}", markup=False, highlight=False)
 
 

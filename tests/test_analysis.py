@@ -666,3 +666,21 @@ def test_an_undecided_claim_says_how_its_tests_with_data_came_out(tmp_path):
                                "tests with data: 1 of 2, 1 supported)")
     claim3 = {c.claim.number: c for c in evaluate_claims(figures)}[3]  # no test has data: only what is missing
     assert claim3.headline.endswith("DDPG (dense-2) (live goal)))") and "tests with data" not in claim3.headline
+
+
+def test_a_verdict_names_the_seeds_it_rests_on(tmp_path):
+    """A verdict from 2 seeds reads differently from one from 10: the summary says how many each cell had."""
+    for seed in range(3):
+        write_run(tmp_path, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed, noise=0.0), velocity=0.011)
+        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.6, 6.0, seed, noise=0.0), velocity=0.011)
+        if seed < 2:
+            write_run(tmp_path, "dy-circling", "dher", seed, rising(1.0, 1.0, seed, noise=0.0), velocity=0.011)
+    frame = load(tmp_path)
+    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", "3b", "3c", "4", "5", "6", "7")}
+    claims = {c.claim.number: c for c in evaluate_claims(figures)}
+    assert claims[4].reading_seeds("like for like") == "2-3 seeds"
+    assert claims[4].reading_summary("as published") == claims[4].reading_headline("as published") + " (2-3 seeds)"
+    assert claims[3].reading_seeds("like for like") == "" and claims[3].reading_seeds("squared TD loss") == ""
+    report = write_report(tmp_path).path.read_text()
+    row = next(line for line in report.splitlines() if line.startswith("| 4. "))
+    assert row.count("(2-3 seeds)") == 2

@@ -267,6 +267,21 @@ class ClaimResult:
             return "-"
         return _headline(*self.alternatives[name])
 
+    def reading_seeds(self, name: str) -> str:
+        """The complete seeds per cell behind the verdict in reading ``name``: "3 seeds", "2-3 seeds"; "" where
+        no test has data or the claim is not read that way. A verdict from 3 seeds is not one from 10."""
+        tests = self.tests if name == LIKE_FOR_LIKE else self.alternatives.get(name, (None, []))[1]
+        counts = [n for t in tests if t.estimate is not None for n in t.estimate.n]
+        if not counts:
+            return ""
+        low, high = min(counts), max(counts)
+        return f"{low} seed{'s' if high > 1 else ''}" if low == high else f"{low}-{high} seeds"
+
+    def reading_summary(self, name: str) -> str:
+        """The verdict in reading ``name`` with the seeds behind it, for the one-line summaries."""
+        seeds = self.reading_seeds(name)
+        return self.reading_headline(name) + (f" ({seeds})" if seeds else "")
+
 
 def _headline(verdict: str, tests: list[TestResult]) -> str:
     """The verdict, and for an undecided claim what is missing and how the tests that have data came out (so a
@@ -890,11 +905,13 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "loss, which is also how the paper's code ran. *As published*: the DDPG baselines (all four in Figure 3, "
         "DDPG and DDPG+HER in Figures 4 and 5) read the goal at reset, as the paper's OpenAI Baselines did, beside "
         "DHER live (claims about Figures 3 to 5 only). *Squared TD loss*: every Dy-Snake cell with DQN's TD loss "
-        "squared, which keeps Q bounded (claims 7 and 8 only).",
+        "squared, which keeps Q bounded (claims 7 and 8 only). In brackets: the complete seeds per cell that the "
+        "verdict's tests rest on.",
         "",
         "| claim | " + " | ".join(READINGS) + " |", "|---" * (len(READINGS) + 1) + "|",
         *[f"| {c.claim.number}. {c.claim.text} | "
-          + " | ".join(_bold(c.reading_headline(name)) for name in READINGS) + " |" for c in claims],
+          + " | ".join(_bold(c.reading_headline(name)) + (f" ({seeds})" if (seeds := c.reading_seeds(name)) else "")
+                       for name in READINGS) + " |" for c in claims],
         "",
         *_why_figure3(figures, hypothesis),
         *_why_snake(frame, figures),
