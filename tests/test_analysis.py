@@ -684,3 +684,15 @@ def test_a_verdict_names_the_seeds_it_rests_on(tmp_path):
     report = write_report(tmp_path).path.read_text()
     row = next(line for line in report.splitlines() if line.startswith("| 4. "))
     assert row.count("(2-3 seeds)") == 2
+
+
+def test_a_tie_says_it_is_one(tmp_path):
+    """DHER and a baseline that both reach every goal: inconclusive because they tie, not for want of seeds."""
+    from dherbench.analysis.report import Test, evaluate_test
+
+    for seed in range(3):
+        for method in ("dher", "her"):
+            write_run(tmp_path, "dy-reaching", method, seed, rising(1.0, 0.5, seed, noise=0.0), velocity=0.011)
+    figures = {"3a": figure_data(load(tmp_path), FIGURES["3a"])}
+    tie = evaluate_test(Test("3a: DHER > DDPG+HER", "greater", "final", (("3a", "dher"),), (("3a", "her"),)), figures)
+    assert (tie.verdict, tie.warnings) == ("inconclusive", ["a tie: every run on both sides scores 1.00"])

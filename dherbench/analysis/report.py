@@ -366,6 +366,9 @@ def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
         warnings.append("the compared cells were trained on different schedules")
     a, b = samples
     if b:
+        scored = np.concatenate([*a, *b])
+        if test.kind == "greater" and np.all(scored == scored[0]):  # no interval can leave 0: say why
+            warnings.append(f"a tie: every run on both sides scores {scored[0]:.2f}")
         estimate = stats.pooled_difference(list(zip(a, b)))
         poi = stats.probability_of_improvement(list(zip(a, b)))
     else:
