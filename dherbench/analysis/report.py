@@ -277,10 +277,10 @@ class ClaimResult:
         low, high = min(counts), max(counts)
         return f"{low} seed{'s' if high > 1 else ''}" if low == high else f"{low}-{high} seeds"
 
-    def reading_summary(self, name: str) -> str:
-        """The verdict in reading ``name`` with the seeds behind it, for the one-line summaries."""
+    def reading_summary(self, name: str, style=str) -> str:
+        """The verdict in reading ``name`` (set in ``style``) with the seeds behind it, for the summaries."""
         seeds = self.reading_seeds(name)
-        return self.reading_headline(name) + (f" ({seeds})" if seeds else "")
+        return style(self.reading_headline(name)) + (f" ({seeds})" if seeds else "")
 
 
 def _headline(verdict: str, tests: list[TestResult]) -> str:
@@ -913,8 +913,7 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "",
         "| claim | " + " | ".join(READINGS) + " |", "|---" * (len(READINGS) + 1) + "|",
         *[f"| {c.claim.number}. {c.claim.text} | "
-          + " | ".join(_bold(c.reading_headline(name)) + (f" ({seeds})" if (seeds := c.reading_seeds(name)) else "")
-                       for name in READINGS) + " |" for c in claims],
+          + " | ".join(c.reading_summary(name, _bold) for name in READINGS) + " |" for c in claims],
         "",
         *_why_figure3(figures, hypothesis),
         *_why_snake(frame, figures),
