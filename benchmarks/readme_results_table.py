@@ -1,7 +1,9 @@
 """Rewrite README.md's "Results so far" tables (final success per seed of each cell) from stored runs.
 
-Two tables: Figure 3's goalview cells (each of the four DDPG baselines live and as published, beside DHER;
-a row per cell, a column per task) and Dy-Snake's cells of figures 6 and 7 (each with the companion's Huber TD loss and with the squared one). REPORT.md gives
+Three tables: Figure 3's goalview cells (each of the four DDPG baselines live and as published, beside DHER;
+a row per cell, a column per task), the velocity grid's Dy-Reaching cells of figures 4 and 5 (a column per
+goal speed) and Dy-Snake's cells of figures 6 and 7 (each with the companion's Huber TD loss and with the
+squared one). REPORT.md gives
 each cell's mean with its interval; the README shows the seeds themselves, so that a reader sees an
 all-or-nothing cell (plain DDPG) as such. Only complete runs count, as in the report.
 
@@ -17,6 +19,7 @@ from pathlib import Path
 from dherbench.analysis import FIGURES, load
 from dherbench.analysis.figures import figure_data
 from dherbench.analysis.report import cell_scores
+from dherbench.analysis.sweep_figure import sweep_data
 from dherbench.baselines.methods import METHODS
 from dherbench.environments.registry import get_task
 from dherbench.experiment.grid import expand, load_grid
@@ -26,6 +29,13 @@ CELLS = tuple((m, v) for m in ("plain", "her", "dense", "dense2") for v in (None
 HEADER = ("| Figure 3 cell | " + " | ".join(get_task(FIGURES[f].task).paper_name for f in ROBOT) + " |\n"
           "|---|---|---|---|\n")
 COUNT = re.compile(r"\*\*What the finished runs show\*\* \(\d+ of the grid's \d+")
+# Figures 4 and 5: the velocity grid's cells, a column per goal speed
+VELOCITY_CELLS = (("plain", None), ("plain", "published"), ("her", None), ("her", "published"), ("herplus", None),
+                  ("dher", None))
+VELOCITY_HEADER = ("| Dy-Reaching cell | " + " | ".join(f"v = {v:g}" for v in FIGURES["velocity"].velocities)
+                   + " |\n|---|---|---|---|\n")
+VELOCITY_SEEDS = 3  # seeds 0-2 at the paper's schedule (issue 30); velocity.toml's seeds 3-4 are for later
+VELOCITY_COUNT = re.compile(r"\*\*What the finished velocity runs show\*\* \(\d+ of the grid's \d+")
 # Dy-Snake: (figure, method, the variant with the Huber loss, the variant with the squared loss, the row's name)
 SNAKE_CELLS = (("6", "plain", None, "squared", None), ("6", "her", None, "squared", None),
                ("6", "dense", None, "squared", None), ("6", "dense2", None, "squared", None),
@@ -57,6 +67,22 @@ def table_rows(results: Path) -> tuple[list[str], int]:
     return rows, runs
 
 
+def velocity_rows(results: Path) -> tuple[list[str], int]:
+    """One row per velocity-grid cell, one column per goal speed: its complete runs' final success, seed order."""
+    points = sweep_data(load(results), FIGURES["velocity"]).points
+    rows, runs = [], 0
+    for method, variant in VELOCITY_CELLS:
+        cells = []
+        for data in points.values():
+            scores = cell_scores(data, method, "final", variant)
+            runs += len(scores)
+            cells.append(_seeds(scores))
+        name = METHODS[method].legend("ddpg") + (" as published" if variant else
+                                                 " live" if method in ("plain", "her") else "")
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return rows, runs
+
+
 def snake_rows(results: Path) -> tuple[list[str], int]:
     """One row per Dy-Snake cell: its complete runs' final success with each TD loss, seed order."""
     frame = load(results)
@@ -75,10 +101,11 @@ def snake_rows(results: Path) -> tuple[list[str], int]:
 def _replace(text: str, header: str, count: re.Pattern, marker: str, rows: list[str], runs: int,
              planned: int | None = None) -> str:
     """The table under ``header`` replaced by ``rows``, and the count before it by ``runs`` (and ``planned``)."""
-    start = text.index(header) + len(header)
-    end = text.index("\n\n", start)
+    start = end = text.index(header) + len(header)
+    while text.startswith("|", end):  # the table's rows: the lines after its header that start with "|"
+        end = text.index("\n", end) + 1
     of = f"{runs} of" if planned is None else f"{runs} of the grid's {planned}"
-    return count.sub(f"{marker} ({of}", text[:start] + "\n".join(rows) + text[end:])
+    return count.sub(f"{marker} ({of}", text[:start] + "".join(row + "\n" for row in rows) + text[end:])
 
 
 def main() -> None:
@@ -90,11 +117,17 @@ def main() -> None:
     rows, runs = table_rows(args.results)
     planned = len(expand(load_grid("goalview"), resolve=False)[0])
     text = _replace(text, HEADER, COUNT, "**What the finished runs show**", rows, runs, planned)
+    velocity, velocity_runs = velocity_rows(args.results)
+    velocity_planned = len(expand(load_grid("velocity"), seeds=VELOCITY_SEEDS, resolve=False)[0])
+    text = _replace(text, VELOCITY_HEADER, VELOCITY_COUNT, "**What the finished velocity runs show**", velocity,
+                    velocity_runs, velocity_planned)
     snake, snake_runs = snake_rows(args.results)
     text = _replace(text, SNAKE_HEADER, SNAKE_COUNT, "**What the finished Dy-Snake runs show**", snake, snake_runs)
     args.readme.write_text(text)
     print(f"Figure 3: {runs} complete runs")
     print("\n".join(rows))
+    print(f"Figures 4 and 5: {velocity_runs} complete runs")
+    print("\n".join(velocity))
     print(f"Dy-Snake: {snake_runs} complete runs")
     print("\n".join(snake))
 
