@@ -50,52 +50,44 @@ def _seeds(scores) -> str:
     return " / ".join(f"{s:.2f}" for s in scores) or "to run"
 
 
-def table_rows(results: Path) -> tuple[list[str], int]:
-    """One row per Figure 3 cell, one column per task: its complete runs' final success, seed order."""
-    frame = load(results)
-    data = {f: figure_data(frame, FIGURES[f]) for f in ROBOT}
-    rows, runs = [], 0
-    for method, variant in CELLS:
-        cells = []
-        for figure_id in ROBOT:
-            scores = cell_scores(data[figure_id], method, "final", variant)
-            runs += len(scores)
-            cells.append(_seeds(scores))
-        name = METHODS[method].legend("ddpg") + ("" if method == "dher" else
-                                                 " as published" if variant else " live")
-        rows.append(f"| {name} | " + " | ".join(cells) + " |")
-    return rows, runs
+def _row(name: str, columns) -> tuple[str, int]:
+    """A table row: per (figure data, method, variant) column, its complete runs' final success in seed order; and
+    how many runs it shows."""
+    scores = [cell_scores(data, method, "final", variant) for data, method, variant in columns]
+    return f"| {name} | " + " | ".join(_seeds(s) for s in scores) + " |", sum(len(s) for s in scores)
 
 
-def velocity_rows(results: Path) -> tuple[list[str], int]:
-    """One row per velocity-grid cell, one column per goal speed: its complete runs' final success, seed order."""
-    points = sweep_data(load(results), FIGURES["velocity"]).points
-    rows, runs = [], 0
-    for method, variant in VELOCITY_CELLS:
-        cells = []
-        for data in points.values():
-            scores = cell_scores(data, method, "final", variant)
-            runs += len(scores)
-            cells.append(_seeds(scores))
-        name = METHODS[method].legend("ddpg") + (" as published" if variant else
-                                                 " live" if method in ("plain", "her") else "")
-        rows.append(f"| {name} | " + " | ".join(cells) + " |")
-    return rows, runs
+def _ddpg_names(cells) -> list[str]:
+    """Each (method, variant) cell's row name: " live" or " as published" where the table has both readings."""
+    published = {method for method, variant in cells if variant}
+    return [METHODS[method].legend("ddpg") + (" as published" if variant else " live" if method in published else "")
+            for method, variant in cells]
 
 
-def snake_rows(results: Path) -> tuple[list[str], int]:
-    """One row per Dy-Snake cell: its complete runs' final success with each TD loss, seed order."""
-    frame = load(results)
+def _table(rows_and_runs) -> tuple[list[str], int]:
+    rows_and_runs = list(rows_and_runs)
+    return [row for row, _ in rows_and_runs], sum(runs for _, runs in rows_and_runs)
+
+
+def table_rows(frame) -> tuple[list[str], int]:
+    """One row per Figure 3 cell, one column per task."""
+    data = [figure_data(frame, FIGURES[f]) for f in ROBOT]
+    return _table(_row(name, [(d, method, variant) for d in data])
+                  for name, (method, variant) in zip(_ddpg_names(CELLS), CELLS))
+
+
+def velocity_rows(frame) -> tuple[list[str], int]:
+    """One row per velocity-grid cell, one column per goal speed."""
+    points = sweep_data(frame, FIGURES["velocity"]).points.values()
+    return _table(_row(name, [(d, method, variant) for d in points])
+                  for name, (method, variant) in zip(_ddpg_names(VELOCITY_CELLS), VELOCITY_CELLS))
+
+
+def snake_rows(frame) -> tuple[list[str], int]:
+    """One row per Dy-Snake cell, a column per TD loss."""
     data = {fid: figure_data(frame, FIGURES[fid]) for fid in ("6", "7")}
-    rows, runs = [], 0
-    for figure_id, method, huber, squared, name in SNAKE_CELLS:
-        cells = []
-        for variant in (huber, squared):
-            scores = cell_scores(data[figure_id], method, "final", variant)
-            runs += len(scores)
-            cells.append(_seeds(scores))
-        rows.append(f"| {name or METHODS[method].legend('dqn')} | " + " | ".join(cells) + " |")
-    return rows, runs
+    return _table(_row(name or METHODS[method].legend("dqn"), [(data[fid], method, v) for v in (huber, squared)])
+                  for fid, method, huber, squared, name in SNAKE_CELLS)
 
 
 def _replace(text: str, header: str, count: re.Pattern, marker: str, rows: list[str], runs: int,
@@ -114,14 +106,15 @@ def main() -> None:
     parser.add_argument("--readme", type=Path, default=Path("README.md"))
     args = parser.parse_args()
     text = args.readme.read_text()
-    rows, runs = table_rows(args.results)
+    frame = load(args.results)
+    rows, runs = table_rows(frame)
     planned = len(expand(load_grid("goalview"), resolve=False)[0])
     text = _replace(text, HEADER, COUNT, "**What the finished runs show**", rows, runs, planned)
-    velocity, velocity_runs = velocity_rows(args.results)
+    velocity, velocity_runs = velocity_rows(frame)
     velocity_planned = len(expand(load_grid("velocity"), seeds=VELOCITY_SEEDS, resolve=False)[0])
     text = _replace(text, VELOCITY_HEADER, VELOCITY_COUNT, "**What the finished velocity runs show**", velocity,
                     velocity_runs, velocity_planned)
-    snake, snake_runs = snake_rows(args.results)
+    snake, snake_runs = snake_rows(frame)
     text = _replace(text, SNAKE_HEADER, SNAKE_COUNT, "**What the finished Dy-Snake runs show**", snake, snake_runs)
     args.readme.write_text(text)
     print(f"Figure 3: {runs} complete runs")
