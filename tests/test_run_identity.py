@@ -38,6 +38,31 @@ def test_naming_a_default_gives_the_same_id(spelled):
     assert config.resolved().hyperparameters == () and config.resolved().env_kwargs == ()
 
 
+@pytest.mark.parametrize("task, method, one, other", [
+    ("dy-snake", "plain", dict(env_kwargs=(("width", 20.0),)), dict(env_kwargs=(("width", 20),))),
+    ("dy-snake", "plain", dict(env_kwargs=(("direction", (1.0, 0.0)),)), dict(env_kwargs=(("direction", [1, 0]),))),
+    ("dy-snake", "plain", dict(hyperparameters=(("gamma", 0),)), dict(hyperparameters=(("gamma", 0.0),))),
+    ("dy-reaching", "her", dict(env_kwargs=(("horizon", 40.0),)), dict(env_kwargs=(("horizon", 40),))),
+    ("dy-reaching", "her", dict(env_kwargs=(("direction", (1, 0, 0)),)),
+     dict(env_kwargs=(("direction", [1.0, 0.0, 0.0]),))),
+    ("dy-reaching", "dher", dict(hyperparameters=(("replay.future_p", 1),)),
+     dict(hyperparameters=(("replay.future_p", 1.0),))),
+    ("dy-reaching", "her", dict(hyperparameters=(("batch_size", 128.0),)),
+     dict(hyperparameters=(("batch_size", 128),))),
+    ("dy-pushing", "her", dict(env_kwargs=(("direction", [0, 1, 0]),)), {}),  # its default, spelled in ints
+])
+def test_two_spellings_of_one_value_give_one_id(task, method, one, other):
+    a, b = RunConfig(task, method, **one).resolved(), RunConfig(task, method, **other).resolved()
+    assert a.run_id == b.run_id and canonical(a.to_dict()) == canonical(b.to_dict())
+
+
+def test_a_value_of_another_meaning_is_left_for_its_checker():
+    assert RunConfig("dy-reaching", "her", hyperparameters=(("batch_size", 128.5),)).resolved().hyperparameters \
+        == (("batch_size", 128.5),)
+    with pytest.raises(ValueError, match="direction must be a finite non-zero 3-vector"):
+        RunConfig("dy-reaching", "her", env_kwargs=(("direction", (0, 0, 0)),)).resolved()
+
+
 def test_changing_a_default_in_code_gives_a_new_id(monkeypatch):
     before = BASE.run_id
     ddpg = methods.ALGOS["ddpg"]
@@ -248,6 +273,17 @@ def test_committed_results_are_all_keyed_by_the_current_rule():
     for folder in folders:
         saved = store.read_json(folder / store.CONFIG)
         assert "effective" in saved and config_hash(saved["effective"]) == saved["run_id"] == folder.name, folder
+
+
+def test_every_committed_run_resolves_from_its_request_to_its_id():
+    """Today's resolution (defaults, the form each value is stored in) moves no committed run's id."""
+    from pathlib import Path
+
+    folders = store.run_folders(Path(__file__).resolve().parents[1] / "results")
+    assert folders
+    for folder in folders:
+        saved = store.read_json(folder / store.CONFIG)
+        assert RunConfig.from_dict(saved).run_id == saved["run_id"], folder
 
 
 # status, plot and report stay light -------------------------------------------------------------------------

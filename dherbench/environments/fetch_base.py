@@ -60,7 +60,7 @@ def check_choice(name: str, value, choices) -> str:
     return value
 
 
-def _check_direction(direction) -> tuple[float, float, float]:
+def check_direction(direction) -> tuple[float, float, float]:
     d = np.asarray(direction, dtype=np.float64)
     if d.shape != (3,) or not np.all(np.isfinite(d)) or not np.any(d):
         raise ValueError(f"direction must be a finite non-zero 3-vector, got {direction!r}")
@@ -242,8 +242,8 @@ class LineGoalMixin(DynamicGoalMixin):
     DIRECTIONS = {"companion": (0.0, 1.0, 0.0), "ours": (0.0, 1.0, 0.0)}  # direction=None: the goal_start's axis
 
     def _init_line(self, direction, start_jitter, goal_start):
-        self.direction = None if direction is None else _check_direction(direction)  # the parameter, as given
-        self.axis = self.direction or _check_direction(self.DIRECTIONS.get(goal_start, (0.0, 1.0, 0.0)))
+        self.direction = None if direction is None else check_direction(direction)  # the parameter, as given
+        self.axis = self.direction or check_direction(self.DIRECTIONS.get(goal_start, (0.0, 1.0, 0.0)))
         self.start_jitter = check_positive("start_jitter", start_jitter, allow_zero=True)
 
     def _anchor(self) -> np.ndarray:

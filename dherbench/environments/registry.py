@@ -16,7 +16,7 @@ from .dy_circling import DyCirclingEnv
 from .dy_pushing import DyPushingEnv
 from .dy_reaching import DyReachingEnv
 from .dy_snake import SNAKE_PRESETS, DySnakeEnv
-from .fetch_base import REACH_REGION, TABLE_REGION, max_line_velocity
+from .fetch_base import REACH_REGION, TABLE_REGION, check_direction, max_line_velocity
 
 # The Fetch tasks render through MuJoCo at the requested size, with this camera: closer than
 # gymnasium-robotics' default (distance 2.5), looking across the table so the goal's path
@@ -45,6 +45,11 @@ class TaskSpec:
     # (Dy-Snake's geometry: the paper's grid and actions or the companion code's); ``expand`` replaces
     # them before anything is built or hashed, so a named setting and its parameters give one run id
     named_settings: dict = field(default_factory=dict)
+    # {parameter: the env's own checker}, for a parameter whose default does not show the form of its values
+    # (Dy-Reaching's direction=None): resolution stores a value as the checker returns it, so two spellings
+    # of one value (direction=0,1,0 and 0.,1.,0.) give one run id. Every other number is stored in its
+    # default's type (experiment.config.in_form_of)
+    parameter_forms: dict = field(default_factory=dict)
 
     @property
     def entry_point(self) -> str:
@@ -106,11 +111,13 @@ TASKS: dict[str, TaskSpec] = {
     spec.name: spec
     for spec in (
         TaskSpec("dy-reaching", "dherbench/DyReaching-v0", DyReachingEnv, "Dy-Reaching", "ddpg", True,
-                 max_line_velocity((0, 1, 0), REACH_REGION), _FETCH_RENDER),
+                 max_line_velocity((0, 1, 0), REACH_REGION), _FETCH_RENDER,
+                 parameter_forms={"direction": check_direction}),
         TaskSpec("dy-circling", "dherbench/DyCircling-v0", DyCirclingEnv, "Dy-Circling", "ddpg", True, None,
                  _FETCH_RENDER),
         TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", "ddpg", True,
-                 max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER),
+                 max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER,
+                 parameter_forms={"direction": check_direction}),
         # protocol 2: an epoch ends after its last episode's final (terminal) step is stored and
         # trained on; protocol 1 dropped that step (CHANGELOG, 0.3.0)
         TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", "dqn", False, None,

@@ -1,8 +1,9 @@
 """RunConfig: one training run as a frozen value, and its effective configuration, whose hash is its id.
 
 A RunConfig is what was asked for (task, method, velocity, seed, schedule and
-overrides). ``resolved()`` validates it, fills in the defaults and drops the
-overrides that only restate a default. ``effective()`` is everything the run's
+overrides). ``resolved()`` validates it, fills in the defaults, puts each
+override in its default's form (``in_form_of``: ``gamma=1`` is 1.0) and drops
+the overrides that only restate a default. ``effective()`` is everything the run's
 objects are built with: every argument the algorithm class receives (its
 defaults merged with the spec's and the overrides), every replay-buffer option,
 every task parameter (constructor defaults included), the schedule and the
@@ -53,7 +54,7 @@ class RunConfig:
     env_kwargs: tuple = field(default_factory=tuple)  # sorted (name, value) task parameters
 
     def resolved(self) -> RunConfig:
-        """Validated, every default filled in, overrides that restate a default dropped."""
+        """Validated, every default filled in, overrides in their defaults' form, those that restate one dropped."""
         from ..baselines.methods import check_overrides, get_algo, get_method
 
         spec = get_task(self.task)
@@ -95,6 +96,7 @@ class RunConfig:
             env_kwargs=(),
         )
         base = resolved.effective()  # with no overrides: what each override is compared with
+        hyperparameters = {k: in_form_of(v, _current(base, k)) for k, v in hyperparameters.items()}
         kept_hyper = {k: v for k, v in hyperparameters.items() if not _restates(base, k, v)}
         kept_env = stored_env_kwargs(spec.name, env_kwargs)
         return replace(resolved, hyperparameters=tuple(sorted(kept_hyper.items())),
@@ -269,8 +271,30 @@ def stored_env_kwargs(task: str, env_kwargs: dict) -> dict:
     reads a grid's settings through it to find the runs they made."""
     spec = get_task(task)
     parameters = spec.parameters()
-    return {k: v for k, v in spec.expand(dict(env_kwargs)).items()
-            if k not in parameters or canonical(v) != canonical(parameters[k])}
+    stored = {}
+    for k, v in spec.expand(dict(env_kwargs)).items():
+        v = spec.parameter_forms[k](v) if k in spec.parameter_forms else in_form_of(v, parameters.get(k, _MISSING))
+        if k not in parameters or canonical(v) != canonical(parameters[k]):
+            stored[k] = v
+    return stored
+
+
+def in_form_of(value, reference):
+    """``value`` in the type of the default ``reference`` where both are numbers (or equal-length sequences of
+    them): an integral float where the default is an int (``width=20.0``: 20), a float where it is a float
+    (``gamma=1``: 1.0). Two spellings of one computation then give one run id; any other value is left as
+    given, for the env or the algorithm to check (``batch_size=256.5`` stays 256.5)."""
+    if _is_number(value) and _is_number(reference):
+        if not isinstance(reference, numbers.Integral):
+            return float(value)
+        return int(value) if math.isfinite(value) and value == int(value) else value
+    if isinstance(value, (list, tuple)) and isinstance(reference, (list, tuple)) and len(value) == len(reference):
+        return tuple(in_form_of(v, r) for v, r in zip(value, reference))
+    return value
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def canonical(value):
@@ -306,15 +330,19 @@ def qualified_name(obj) -> str:
 
 def _restates(base: dict, name: str, value) -> bool:
     """Whether the override ``name=value`` leaves the effective configuration ``base`` as it is."""
+    current = _current(base, name)
+    return current is not _MISSING and canonical(current) == canonical(value)
+
+
+def _current(base: dict, name: str):
+    """The value the effective configuration ``base`` gives the override ``name`` (``_MISSING``: none)."""
     from ..baselines.methods import REPLAY_PREFIX
 
     if name in base.get("learner", {}):
-        current = base["learner"][name]
-    elif name.startswith(REPLAY_PREFIX):
-        current = base["replay"]["options"].get(name[len(REPLAY_PREFIX):], _MISSING)
-    else:
-        current = base["algorithm"]["arguments"].get(name, _MISSING)
-    return current is not _MISSING and canonical(current) == canonical(value)
+        return base["learner"][name]
+    if name.startswith(REPLAY_PREFIX):
+        return base["replay"]["options"].get(name[len(REPLAY_PREFIX):], _MISSING)
+    return base["algorithm"]["arguments"].get(name, _MISSING)
 
 
 _MISSING = object()
