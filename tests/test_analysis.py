@@ -213,7 +213,7 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
     assert "DDPG+HER (live goal): 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
     assert "DDPG (dense) (live goal): 5 of 5 seeds missing" in figure.missing
     assert "DDPG (dense-2) (live goal): 1 of 5 seeds missing (seed 4)" in figure.missing
-    assert any("another schedule" in note for note in figure.notes)
+    assert any("at other settings" in note for note in figure.notes)
     result = CliRunner().invoke(app, ["plot", "3c", "--results", str(tmp_path)])
     assert result.exit_code == 0 and "partial" in result.output and "seeds missing" in result.output
 
@@ -398,7 +398,7 @@ def test_a_variant_is_its_own_curve_and_runs_made_with_other_settings_stay_out(t
     assert cell_scores(data, "her", "final").tolist() == pytest.approx([0.8] * 3)
     assert cell_scores(data, "her", "final", "published").tolist() == pytest.approx([0.1] * 3)
     assert data.cell("dher").legend == "DHER" and data.cell("dher", "published") is None
-    assert any("2 run(s) at another schedule" in note and "vecnormalize" in note for note in data.notes)
+    assert any("2 run(s) at other settings" in note and "vecnormalize" in note for note in data.notes)
 
 
 def test_a_figure_s_table_in_the_report_gives_each_variant_its_own_runs(tmp_path):
@@ -602,7 +602,7 @@ env_kwargs = { geometry = "companion" }
     assert data.cell("her", "small").seeds == [0, 1] and data.cell("her", "small").legend.endswith("(companion grid)")
     assert np.nanmean(data.cell("her", "small").matrix) == pytest.approx(0.9)
     assert np.nanmean(data.cell("her").matrix) == pytest.approx(0.6)
-    assert not any("another schedule" in note for note in data.notes)
+    assert not any("at other settings" in note for note in data.notes)
 
 
 @pytest.mark.parametrize("plain_live, expected", [

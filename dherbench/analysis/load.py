@@ -223,7 +223,7 @@ def without_task(key: str) -> str:
     return json.dumps(d, sort_keys=True, default=str)
 
 
-def _describe_schedule(key: str) -> str:
+def _describe_settings(key: str) -> str:
     d = json.loads(key)
     text = f"{d.get('algo')}, {d.get('epochs')} epochs x {d.get('episodes_per_epoch')} episodes"
     for name in ("hyperparameters", "env_kwargs"):
@@ -270,7 +270,7 @@ def select(frame: pd.DataFrame, task: str, velocity: float | None, methods, vari
         scores.append((_requested(key, request), reference, cells, planned, key))
     scores.sort(reverse=True)
     chosen = scores[0][-1] if scores[0][0] else None
-    ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at another schedule ({_describe_schedule(key)}"
+    ignored = [f"{int((runs['schedule'] == key).sum())} run(s) at other settings ({_describe_settings(key)}"
                f"{'' if reference else ', smoke'})" for _, reference, _, _, key in scores if key != chosen]
     return Selection(rows[rows["schedule"] == chosen], chosen, ignored)
 
