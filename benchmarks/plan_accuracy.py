@@ -2,7 +2,8 @@
 
 For every complete stored run that recorded its CPU time on every epoch, the
 plan's estimate is compared with the CPU seconds the run took. The issue's
-target: within 25%. Two ways to make the plan:
+target: within 25%. Each run is planned as `--dry-run` on its own CPU type
+(``provenance.cpu.model``) would plan it. Two ways to make the plan:
 
 - default, leave one out: each run planned from the *other* stored runs. The
   per-run ratios are the test: summed over runs of one cell, leave-one-out
@@ -28,12 +29,12 @@ import pyarrow.parquet as pq
 from dherbench.experiment import plan, store
 from dherbench.experiment.config import RunConfig
 
-Run = tuple[str, RunConfig, float, float, str]
+Run = tuple[str, RunConfig, float, float, str, "str | None"]
 
 
 def stored(results: Path) -> list[Run]:
-    """(run id, request, CPU seconds, training episodes, start time) of each complete run whose every epoch
-    has cpu_s."""
+    """(run id, request, CPU seconds, training episodes, start time, CPU type) of each complete run whose
+    every epoch has cpu_s."""
     out = []
     for folder in store.run_folders(results):
         metrics, config = folder / store.METRICS, folder / store.CONFIG
@@ -47,23 +48,23 @@ def stored(results: Path) -> list[Run]:
             continue
         started = str(stored_config.get("provenance", {}).get("written_at", ""))
         out.append((folder.name, request, float(sum(cpu)), float(request.epochs * request.episodes_per_epoch),
-                    started))
+                    started, plan.recorded_cpu(folder)))
     return out
 
 
 def _totals(runs: list[Run]) -> dict[tuple, list[float]]:
     """[CPU seconds, episodes] summed per speed key."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
-    for _, config, cpu, episodes, _ in runs:
-        plan.add_to_totals(totals, config.task, config.algo, config.method, cpu, episodes)
+    for _, config, cpu, episodes, _, cpu_type in runs:
+        plan.add_to_totals(totals, config.task, config.algo, config.method, cpu, episodes, cpu_type)
     return totals
 
 
-def _speed(totals: dict[tuple, list[float]], config: RunConfig, cpu: float = 0.0, episodes: float = 0.0
-           ) -> dict[tuple, float]:
+def _speed(totals: dict[tuple, list[float]], config: RunConfig, cpu_type: str | None, cpu: float = 0.0,
+           episodes: float = 0.0) -> dict[tuple, float]:
     """Seconds per episode per speed key, with one run's own (cpu, episodes) taken out."""
     speed = {}
-    for key in plan.speed_keys(config.task, config.algo, config.method):
+    for key in plan.speed_keys(config.task, config.algo, config.method, cpu_type):
         s, n = totals[key][0] - cpu, totals[key][1] - episodes
         if n > 0:
             speed[key] = s / n
@@ -89,9 +90,9 @@ def main() -> None:
     print("|---|---|---|---:|---:|---:|")
     planned_sum = taken_sum = 0.0
     ratios = []
-    for run_id, config, cpu, episodes, _ in runs:
-        speed = _speed(totals, config) if args.before else _speed(totals, config, cpu, episodes)
-        planned = episodes * plan.seconds_per_episode(speed, config)
+    for run_id, config, cpu, episodes, _, cpu_type in runs:
+        speed = _speed(totals, config, cpu_type) if args.before else _speed(totals, config, cpu_type, cpu, episodes)
+        planned = episodes * plan.seconds_per_episode(speed, config, cpu_type)
         planned_sum, taken_sum = planned_sum + planned, taken_sum + cpu
         ratios.append(planned / cpu)
         print(f"| {run_id} | {config.task} | {config.method} | "

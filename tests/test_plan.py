@@ -8,11 +8,16 @@ from dherbench.experiment import plan, store
 from dherbench.experiment.config import RunConfig
 
 
-def _store_run(out, config: RunConfig, epochs: int, cpu_s: float | None, wall_s: float) -> None:
+def _store_run(out, config: RunConfig, epochs: int, cpu_s: float | None, wall_s: float,
+               cpu_type: str | None = None) -> None:
     rows = [{"run_id": config.run_id, "task": config.task, "method": config.method, "algo": config.algo,
              "epoch": e, "episodes": (e + 1) * config.episodes_per_epoch, "cpu_s": cpu_s, "wall_s": wall_s}
             for e in range(epochs)]
-    store.write_metrics(store.run_dir(out, config.run_id) / store.METRICS, rows)
+    folder = store.run_dir(out, config.run_id)
+    store.write_metrics(folder / store.METRICS, rows)
+    if cpu_type is not None:  # what a real run's config.json records of the machine
+        store.write_json(folder / store.CONFIG, {**config.to_dict(), "run_id": config.run_id,
+                                                 "provenance": {"cpu": {"model": cpu_type}}})
 
 
 def _config(method="her", seed=0, task="dy-reaching"):
@@ -42,6 +47,21 @@ def test_a_method_is_planned_at_its_own_speed_where_measured_else_at_its_task_s(
     assert plan.seconds_per_episode(speed, _config("dher", seed=1)) == pytest.approx(0.40)
     assert plan.seconds_per_episode(speed, _config("plain", seed=1)) == pytest.approx(0.30)  # her and dher pooled
     assert plan.seconds_per_episode(speed, _config("her", task="dy-pushing")) == plan.FALLBACK_S_PER_EPISODE["ddpg"]
+
+
+def test_a_run_is_planned_from_the_runs_made_on_its_cpu_type_where_there_are_any(tmp_path, monkeypatch):
+    _store_run(tmp_path, _config("her", seed=0), epochs=10, cpu_s=20.0, wall_s=20.0, cpu_type="fast cpu")
+    _store_run(tmp_path, _config("her", seed=1), epochs=10, cpu_s=40.0, wall_s=40.0, cpu_type="slow cpu")
+    _store_run(tmp_path, _config("dher", seed=0), epochs=10, cpu_s=60.0, wall_s=60.0, cpu_type="slow cpu")
+    speed = plan.measured_speed(tmp_path)
+    her, dher = _config("her", seed=2), _config("dher", seed=1)
+    assert plan.seconds_per_episode(speed, her, "fast cpu") == pytest.approx(0.20)
+    assert plan.seconds_per_episode(speed, her, "slow cpu") == pytest.approx(0.40)
+    assert plan.seconds_per_episode(speed, dher, "fast cpu") == pytest.approx(0.20)  # this CPU's DDPG runs
+    assert plan.seconds_per_episode(speed, dher, "another cpu") == pytest.approx(0.60)  # every CPU's DHER runs
+    assert plan.seconds_per_episode(speed, her, None) == pytest.approx(0.30)
+    monkeypatch.setattr(plan, "cpu_model", lambda: "fast cpu")  # --dry-run plans on the machine it runs on
+    assert plan.plan([her], tmp_path)[2] == pytest.approx(10 * 100 * 0.20)
 
 
 def test_the_plan_counts_only_the_epochs_a_run_has_left(tmp_path):

@@ -3,7 +3,10 @@
 The estimate adds up measured CPU time (``cpu_s``, each epoch's process CPU
 seconds) per training episode of the runs already stored under the same
 results folder: per (task, algorithm, method) where such runs exist, else per
-(task, algorithm), else the fallbacks below. Wall time is not used: two runs
+(task, algorithm), else the fallbacks below; each first from the runs made on
+this machine's CPU type (their config.json records it), since one CPU type runs
+the same work a fifth faster than another (Dy-Reaching's DDPG runs: 27-31
+CPU-minutes on the Intel Xeon, 31-38 on the AMD EPYC of the committed runs). Wall time is not used: two runs
 that share a core each take twice the wall time for the same CPU time, so
 wall-time plans overstate the work by whatever else was running (epochs
 stored before ``cpu_s`` was recorded have only wall time and are left out).
@@ -19,6 +22,7 @@ import pyarrow.parquet as pq
 
 from . import store
 from .config import RunConfig
+from .provenance import cpu_model
 from .inventory import safe_state
 from .runner import RunState
 
@@ -32,23 +36,37 @@ FALLBACK_S_PER_EPISODE = {"ddpg": 0.30, "td3": 0.30, "sac": 0.30, "dqn": 0.15}
 _SPEED_COLUMNS = ("task", "algo", "method", "episodes", "cpu_s")
 
 
-def speed_keys(task: str, algo: str, method: str) -> tuple[tuple, tuple]:
-    """The keys a run's speed is pooled under, most specific first: (task, algo, method), (task, algo)."""
-    return (task, algo, method), (task, algo)
+def speed_keys(task: str, algo: str, method: str, cpu: str | None = None) -> tuple[tuple, ...]:
+    """The keys a run's speed is pooled under, most specific first: (cpu, task, algo, method), (cpu, task, algo)
+    where the CPU type is known, then (task, algo, method), (task, algo)."""
+    pooled = ((task, algo, method), (task, algo))
+    on = ("cpu", cpu)  # a tuple of its own: no key of one kind can equal a key of the other
+    return pooled if cpu is None else ((on, task, algo, method), (on, task, algo), *pooled)
 
 
 def add_to_totals(totals: dict[tuple, list[float]], task: str, algo: str, method: str, cpu_s: float,
-                  episodes: float) -> None:
-    """Pool one measurement into ``totals`` ([CPU seconds, episodes] per ``speed_keys``)."""
-    for key in speed_keys(task, algo, method):
+                  episodes: float, cpu: str | None = None) -> None:
+    """Pool one measurement, made on CPU type ``cpu`` (None: not recorded), into ``totals`` ([CPU seconds,
+    episodes] per ``speed_keys``)."""
+    for key in speed_keys(task, algo, method, cpu):
         totals[key][0] += cpu_s
         totals[key][1] += episodes
+
+
+def recorded_cpu(folder: Path) -> str | None:
+    """The CPU type a stored run was made on (its config.json's provenance), None where not recorded."""
+    try:
+        model = store.read_json(folder / store.CONFIG)["provenance"]["cpu"]["model"]
+    except Exception:
+        return None
+    return model if isinstance(model, str) else None
 
 
 def measured_speed(out: str | Path) -> dict[tuple, float]:
     """CPU seconds per training episode over every stored epoch that recorded its CPU time (``speed_keys``)."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
     for metrics in Path(out, store.RUNS).glob(f"*/{store.METRICS}"):
+        cpu_type = recorded_cpu(metrics.parent)
         try:
             if not set(_SPEED_COLUMNS) <= set(pq.read_schema(metrics).names):
                 continue  # stored before cpu_s was recorded
@@ -64,29 +82,32 @@ def measured_speed(out: str | Path) -> dict[tuple, float]:
             if seconds is None or episodes[i] is None:
                 continue
             n = episodes[i] - (episodes[i - 1] if i > 0 and episodes[i - 1] is not None else 0)
-            add_to_totals(totals, *cell, float(seconds), float(n))
+            add_to_totals(totals, *cell, float(seconds), float(n), cpu_type)
     return {k: s / n for k, (s, n) in totals.items() if n > 0}
 
 
-def seconds_per_episode(speed: dict[tuple, float], config: RunConfig) -> float:
-    """The most specific measured speed for this run, else the algorithm's fallback."""
-    for key in speed_keys(config.task, config.algo, config.method):
+def seconds_per_episode(speed: dict[tuple, float], config: RunConfig, cpu: str | None = None) -> float:
+    """The most specific measured speed for this run on CPU type ``cpu`` (None: any), else the algorithm's
+    fallback."""
+    for key in speed_keys(config.task, config.algo, config.method, cpu):
         if key in speed:
             return speed[key]
     return FALLBACK_S_PER_EPISODE[config.algo]
 
 
-def cpu_seconds_left(configs: list[RunConfig], epochs_done: list[int], speed: dict[tuple, float]) -> float:
-    """CPU seconds the runs' unfinished epochs cost at ``speed``."""
-    return sum((c.epochs - done) * c.episodes_per_epoch * seconds_per_episode(speed, c)
+def cpu_seconds_left(configs: list[RunConfig], epochs_done: list[int], speed: dict[tuple, float],
+                     cpu: str | None = None) -> float:
+    """CPU seconds the runs' unfinished epochs cost at ``speed`` on CPU type ``cpu``."""
+    return sum((c.epochs - done) * c.episodes_per_epoch * seconds_per_episode(speed, c, cpu)
                for c, done in zip(configs, epochs_done))
 
 
 def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, float]:
-    """(state of each run, count per state, CPU seconds left)."""
+    """(state of each run, count per state, CPU seconds left on this machine's CPU type)."""
     states = [safe_state(c, out) for c in configs]
     epochs_done = [c.epochs if s.state == "done" else s.epochs_done for c, s in zip(configs, states)]
-    return states, Counter(s.state for s in states), cpu_seconds_left(configs, epochs_done, measured_speed(out))
+    left = cpu_seconds_left(configs, epochs_done, measured_speed(out), cpu_model())
+    return states, Counter(s.state for s in states), left
 
 
 class Pace:
@@ -102,7 +123,7 @@ class Pace:
 
     def __init__(self, configs: list[RunConfig], out: str | Path, jobs: int, clock=time.monotonic):
         self.configs, self.out, self.jobs, self.clock = configs, out, jobs, clock
-        self.speed = measured_speed(out)
+        self.speed, self.cpu = measured_speed(out), cpu_model()
         states = [safe_state(c, out) for c in configs]
         # A run done at the start is in a grid's work only under --force, which retrains it from epoch 0.
         self.forced = {c.run_id for c, s in zip(configs, states) if s.state == "done"}
@@ -123,10 +144,10 @@ class Pace:
             return self._cached[1]
         states = [safe_state(c, self.out) for c in self.configs]
         done = self._epochs_done(states, {i for i, status in finished.items() if status == "done"})
-        worked = (cpu_seconds_left(self.configs, self.done_at_start, self.speed)
-                  - cpu_seconds_left(self.configs, done, self.speed))
+        worked = (cpu_seconds_left(self.configs, self.done_at_start, self.speed, self.cpu)
+                  - cpu_seconds_left(self.configs, done, self.speed, self.cpu))
         unfinished = [(c, d) for c, d in zip(self.configs, done) if c.run_id not in finished]
-        left = cpu_seconds_left([c for c, _ in unfinished], [d for _, d in unfinished], self.speed)
+        left = cpu_seconds_left([c for c, _ in unfinished], [d for _, d in unfinished], self.speed, self.cpu)
         elapsed = now - self.started
         estimate = ((elapsed * left / worked / 60, True) if worked > 0 and elapsed > 0 else
                     (left / self.jobs / 60, False))

@@ -39,17 +39,22 @@ def package_version(package: str) -> str | None:
 
 
 def cpu() -> dict:
-    """The CPU's model name (Linux's /proc/cpuinfo; the platform's processor name elsewhere) and the
-    kernels torch picked for it (e.g. AVX2, AVX512)."""
-    model = platform.processor() or None
-    try:
-        model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                      if line.startswith("model name")), model)
-    except OSError:
-        pass
+    """The CPU's model name (``cpu_model``) and the kernels torch picked for it (e.g. AVX2, AVX512)."""
     import torch
 
-    return {"model": model, "torch_capability": torch.backends.cpu.get_cpu_capability()}
+    return {"model": cpu_model(), "torch_capability": torch.backends.cpu.get_cpu_capability()}
+
+
+@lru_cache(maxsize=1)
+def cpu_model() -> str | None:
+    """The CPU's model name: Linux's /proc/cpuinfo, the platform's processor name elsewhere (no torch import:
+    the plan reads it too)."""
+    model = platform.processor() or None
+    try:
+        return next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("model name")), model)
+    except OSError:
+        return model
 
 
 @lru_cache(maxsize=1)
