@@ -6,10 +6,11 @@ results folder: per (task, algorithm, method) where such runs exist, else per
 (task, algorithm), else the fallbacks below; each first from the runs made on
 this machine's CPU type (their config.json records it), since one CPU type runs
 the same work a fifth faster than another (Dy-Reaching's DDPG runs: 27-31
-CPU-minutes on the Intel Xeon, 31-38 on the AMD EPYC of the committed runs). Wall time is not used: two runs
-that share a core each take twice the wall time for the same CPU time, so
-wall-time plans overstate the work by whatever else was running (epochs
-stored before ``cpu_s`` was recorded have only wall time and are left out).
+CPU-minutes on the Intel Xeon, 31-38 on the AMD EPYC of the committed runs).
+Wall time is not used: two runs that share a core each take twice the wall
+time for the same CPU time, so wall-time plans overstate the work by whatever
+else was running (epochs stored before ``cpu_s`` was recorded have only wall
+time and are left out).
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ import pyarrow.parquet as pq
 
 from . import store
 from .config import RunConfig
-from .provenance import cpu_model
 from .inventory import safe_state
+from .provenance import cpu_model
 from .runner import RunState
 
 # CPU seconds per training episode (its share of the test episodes and checkpoints included) where no
