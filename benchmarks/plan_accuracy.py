@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 
 from dherbench.experiment import plan, store
 from dherbench.experiment.config import RunConfig
+from dherbench.experiment.provenance import recorded_cpu_model
 
 Run = tuple[str, RunConfig, float, float, str, "str | None"]
 
@@ -48,7 +49,7 @@ def stored(results: Path) -> list[Run]:
             continue
         started = str(stored_config.get("provenance", {}).get("written_at", ""))
         out.append((folder.name, request, float(sum(cpu)), float(request.epochs * request.episodes_per_epoch),
-                    started, plan.recorded_cpu(folder)))
+                    started, recorded_cpu_model(stored_config)))
     return out
 
 

@@ -97,6 +97,7 @@ class TaskSpec:
 
 
 _FETCH_RENDER = {"width": "{size}", "height": "{size}", "default_camera_config": FETCH_CAMERA}
+_LINE_FORMS = {"direction": check_direction}  # the straight-line tasks' direction, None by default on Dy-Reaching
 
 # Dy-Snake is trained with the companion's DQN (OpenAI Baselines deepq, dher_deepq.py), which stores
 # gym's time-limit done as terminal (SB3 bootstraps past it); its DHER assembles experience as the
@@ -112,12 +113,12 @@ TASKS: dict[str, TaskSpec] = {
     for spec in (
         TaskSpec("dy-reaching", "dherbench/DyReaching-v0", DyReachingEnv, "Dy-Reaching", "ddpg", True,
                  max_line_velocity((0, 1, 0), REACH_REGION), _FETCH_RENDER,
-                 parameter_forms={"direction": check_direction}),
+                 parameter_forms=_LINE_FORMS),
         TaskSpec("dy-circling", "dherbench/DyCircling-v0", DyCirclingEnv, "Dy-Circling", "ddpg", True, None,
                  _FETCH_RENDER),
         TaskSpec("dy-pushing", "dherbench/DyPushing-v0", DyPushingEnv, "Dy-Pushing", "ddpg", True,
                  max_line_velocity((0, 1, 0), TABLE_REGION), _FETCH_RENDER,
-                 parameter_forms={"direction": check_direction}),
+                 parameter_forms=_LINE_FORMS),
         # protocol 2: an epoch ends after its last episode's final (terminal) step is stored and
         # trained on; protocol 1 dropped that step (CHANGELOG, 0.3.0)
         TaskSpec("dy-snake", "dherbench/DySnake-v0", DySnakeEnv, "Dy-Snake", "dqn", False, None,

@@ -24,7 +24,7 @@ import pyarrow.parquet as pq
 from . import store
 from .config import RunConfig
 from .inventory import safe_state
-from .provenance import cpu_model
+from .provenance import cpu_model, recorded_cpu_model
 from .runner import RunState
 
 # CPU seconds per training episode (its share of the test episodes and checkpoints included) where no
@@ -54,20 +54,18 @@ def add_to_totals(totals: dict[tuple, list[float]], task: str, algo: str, method
         totals[key][1] += episodes
 
 
-def recorded_cpu(folder: Path) -> str | None:
-    """The CPU type a stored run was made on (its config.json's provenance), None where not recorded."""
+def _recorded_cpu(folder: Path) -> str | None:
+    """The CPU type a stored run was made on, None where its config.json is unreadable or records none."""
     try:
-        model = store.read_json(folder / store.CONFIG)["provenance"]["cpu"]["model"]
+        return recorded_cpu_model(store.read_json(folder / store.CONFIG))
     except Exception:
         return None
-    return model if isinstance(model, str) else None
 
 
 def measured_speed(out: str | Path) -> dict[tuple, float]:
     """CPU seconds per training episode over every stored epoch that recorded its CPU time (``speed_keys``)."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
     for metrics in Path(out, store.RUNS).glob(f"*/{store.METRICS}"):
-        cpu_type = recorded_cpu(metrics.parent)
         try:
             if not set(_SPEED_COLUMNS) <= set(pq.read_schema(metrics).names):
                 continue  # stored before cpu_s was recorded
@@ -79,6 +77,7 @@ def measured_speed(out: str | Path) -> dict[tuple, float]:
             continue
         episodes, cpu = columns["episodes"], columns["cpu_s"]
         cell = (columns["task"][0], columns["algo"][0], columns["method"][0])
+        cpu_type = _recorded_cpu(metrics.parent)
         for i, seconds in enumerate(cpu):
             if seconds is None or episodes[i] is None:
                 continue

@@ -45,6 +45,15 @@ def cpu() -> dict:
     return {"model": cpu_model(), "torch_capability": torch.backends.cpu.get_cpu_capability()}
 
 
+def recorded_cpu_model(saved: dict) -> str | None:
+    """The CPU model a stored run's config.json (``saved``) records under ``provenance.cpu``; None where it
+    records none (runs written before 0.3.0)."""
+    record = saved.get("provenance") if isinstance(saved, dict) else None
+    cpu_record = record.get("cpu") if isinstance(record, dict) else None
+    model = cpu_record.get("model") if isinstance(cpu_record, dict) else None
+    return model if isinstance(model, str) else None
+
+
 @lru_cache(maxsize=1)
 def cpu_model() -> str | None:
     """The CPU's model name: Linux's /proc/cpuinfo, the platform's processor name elsewhere (no torch import:
