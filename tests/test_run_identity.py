@@ -50,6 +50,10 @@ def test_naming_a_default_gives_the_same_id(spelled):
     ("dy-reaching", "her", dict(hyperparameters=(("batch_size", 128.0),)),
      dict(hyperparameters=(("batch_size", 128),))),
     ("dy-pushing", "her", dict(env_kwargs=(("direction", [0, 1, 0]),)), {}),  # its default, spelled in ints
+    ("dy-reaching", "her", dict(hyperparameters=(("train_freq", 50),)), {}),  # SB3: 50 is (50, "step")
+    ("dy-reaching", "her", dict(hyperparameters=(("train_freq", 20.0),)),
+     dict(hyperparameters=(("train_freq", [20, "step"]),))),
+    ("dy-snake", "plain", dict(hyperparameters=(("train_freq", (1, "step")),)), {}),  # DQN's default is 1
 ])
 def test_two_spellings_of_one_value_give_one_id(task, method, one, other):
     a, b = RunConfig(task, method, **one).resolved(), RunConfig(task, method, **other).resolved()
@@ -59,6 +63,8 @@ def test_two_spellings_of_one_value_give_one_id(task, method, one, other):
 def test_a_value_of_another_meaning_is_left_for_its_checker():
     assert RunConfig("dy-reaching", "her", hyperparameters=(("batch_size", 128.5),)).resolved().hyperparameters \
         == (("batch_size", 128.5),)
+    assert RunConfig("dy-reaching", "her", hyperparameters=(("train_freq", (1, "episode")),)).resolved() \
+        .hyperparameters == (("train_freq", (1, "episode")),)
     with pytest.raises(ValueError, match="direction must be a finite non-zero 3-vector"):
         RunConfig("dy-reaching", "her", env_kwargs=(("direction", (0, 0, 0)),)).resolved()
 

@@ -2,7 +2,8 @@
 
 A RunConfig is what was asked for (task, method, velocity, seed, schedule and
 overrides). ``resolved()`` validates it, fills in the defaults, puts each
-override in its default's form (``in_form_of``: ``gamma=1`` is 1.0) and drops
+override in its default's form (``in_form_of``: ``gamma=1`` is 1.0; by name,
+``HYPERPARAMETER_FORMS``: ``train_freq=50`` is ``(50, "step")``) and drops
 the overrides that only restate a default. ``effective()`` is everything the run's
 objects are built with: every argument the algorithm class receives (its
 defaults merged with the spec's and the overrides), every replay-buffer option,
@@ -96,7 +97,7 @@ class RunConfig:
             env_kwargs=(),
         )
         base = resolved.effective()  # with no overrides: what each override is compared with
-        hyperparameters = {k: in_form_of(v, _current(base, k)) for k, v in hyperparameters.items()}
+        hyperparameters = {k: _in_default_form(k, v, _current(base, k)) for k, v in hyperparameters.items()}
         kept_hyper = {k: v for k, v in hyperparameters.items() if not _restates(base, k, v)}
         kept_env = stored_env_kwargs(spec.name, env_kwargs)
         return replace(resolved, hyperparameters=tuple(sorted(kept_hyper.items())),
@@ -291,6 +292,27 @@ def in_form_of(value, reference):
     if isinstance(value, (list, tuple)) and isinstance(reference, (list, tuple)) and len(value) == len(reference):
         return tuple(in_form_of(v, r) for v, r in zip(value, reference))
     return value
+
+
+def _in_default_form(name: str, value, default):
+    """The override ``name=value`` spelled as its default is: by name first (``HYPERPARAMETER_FORMS``), then
+    by type (``in_form_of``)."""
+    form = HYPERPARAMETER_FORMS.get(name)
+    return in_form_of(form(value, default) if form else value, default)
+
+
+def train_freq_form(value, default):
+    """SB3 reads a bare ``train_freq=n`` as ``(n, "step")``: either spelling in the default's form, so that
+    ``train_freq=50`` and DDPG's ``(50, "step")`` (or ``(1, "step")`` and DQN's ``1``) are one run id."""
+    if isinstance(default, (list, tuple)) and _is_number(value):
+        return (value, "step")
+    if _is_number(default) and isinstance(value, (list, tuple)) and len(value) == 2 and value[1] == "step":
+        return value[0]
+    return value
+
+
+# Hyperparameters that may be spelled otherwise than their default and still mean it, by name.
+HYPERPARAMETER_FORMS = {"train_freq": train_freq_form}
 
 
 def _is_number(value) -> bool:
