@@ -232,10 +232,18 @@ def _say_train_interrupted(config, out: Path, code: int) -> None:
 
 
 def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
-    """The grid and its runs, resolved with the training stack (as `run` launches them)."""
-    from .experiment.grid import expand
+    """The grid, its runs resolved with the training stack (as `run` launches them), their readings
+    (``_readings``) and the cells it skips."""
+    from .experiment.grid import expand_cells
 
-    return _expanded(grid_name, expand, seeds, epochs, smoke)
+    grid, cells, skipped = _expanded(grid_name, expand_cells, seeds, epochs, smoke)
+    return grid, [run for _, run in cells], _readings(grid, cells), skipped
+
+
+def _readings(grid, cells) -> dict[str, str]:
+    """run_id -> which of its method's cells the run is, as the figures' legends say it ("as published, goal at
+    reset"; "" where the method has one cell): two runs of one task, method, velocity and seed are told apart."""
+    return {run.run_id: grid.reading(cell.method, cell.variant) for cell, run in cells}
 
 
 def _grid_cells(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
@@ -261,9 +269,9 @@ def _hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
 
 
-def _execute(grid_name: str, smoke: bool, runs, skipped, results: Path | None, jobs: int | None, launcher: str,
-             dry_run: bool, force: bool, address: str | None) -> None:
-    """The body shared by `run` and `sweep`: plan, then launch what is missing."""
+def _execute(grid_name: str, smoke: bool, runs, readings: dict[str, str], skipped, results: Path | None,
+             jobs: int | None, launcher: str, dry_run: bool, force: bool, address: str | None) -> None:
+    """The body shared by `run` and `sweep`: plan, then launch what is missing (``readings``: ``_readings``)."""
     from .experiment.interrupt import Interrupted, WorkerLost
     from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
     from .experiment.plan import check_writable, plan
@@ -299,7 +307,7 @@ def _execute(grid_name: str, smoke: bool, runs, skipped, results: Path | None, j
     except ValueError as error:
         _fail(str(error))
     jobs = jobs or os.cpu_count() or 1
-    progress = _Progress(name, todo, out, jobs)
+    progress = _Progress(name, todo, out, jobs, readings)
     try:
         with progress:
             results = launch(todo, out, jobs, launcher, force=force, ray_address=address, on_update=progress.update)
@@ -343,10 +351,11 @@ class _Progress:
 
     HEARTBEAT_S = 60.0
 
-    def __init__(self, name: str, todo, out: Path, jobs: int):
+    def __init__(self, name: str, todo, out: Path, jobs: int, readings: dict[str, str] | None = None):
         from .experiment.plan import Pace
 
         self.name, self.todo, self.out, self.jobs = name, todo, out, jobs
+        self.readings = readings or {}
         self.pace = Pace(todo, out, jobs)
         self.by_id = {c.run_id: c for c in todo}
         self.reported = 0
@@ -391,9 +400,14 @@ class _Progress:
         for column in ("running run", "task", "method", "velocity", "seed", "epoch"):
             table.add_column(column, no_wrap=True)
         for config, state in running:
-            table.add_row(config.run_id, config.task, config.method, f"{config.velocity:g}", str(config.seed),
+            table.add_row(config.run_id, config.task, self._method(config), f"{config.velocity:g}", str(config.seed),
                           f"{state.epochs_done}/{state.epochs}")
         return table
+
+    def _method(self, config) -> str:
+        """The method, and which of its cells where the grid runs it in several: "her (as published, ...)"."""
+        reading = self.readings.get(config.run_id, "")
+        return f"{config.method} ({reading})" if reading else config.method
 
     def update(self, update: dict) -> None:
         finished = update["finished"]
@@ -401,7 +415,7 @@ class _Progress:
         for result in finished[self.reported:]:
             self.reported += 1
             config = self.by_id.get(result["run_id"])
-            what = (f"{config.task} {config.method} v={config.velocity:g} seed {config.seed}" if config else "")
+            what = (f"{config.task} {self._method(config)} v={config.velocity:g} seed {config.seed}" if config else "")
             line = f"[{self.reported}/{len(self.todo)}] {result['status']:<8} {result['run_id']}  {what}"
             if result.get("seconds"):
                 line += f"  {result['seconds'] / 60:.1f} min"
@@ -439,8 +453,8 @@ def run(
     force: Force = False,
 ) -> None:
     """Run every missing or incomplete run of a grid; finished runs are skipped."""
-    spec, runs, skipped = _grid_runs(grid, seeds, epochs, smoke)
-    _execute(spec.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
+    spec, runs, readings, skipped = _grid_runs(grid, seeds, epochs, smoke)
+    _execute(spec.name, smoke, runs, readings, skipped, results, jobs, launcher, dry_run, force, address)
 
 
 @app.command(short_help="a one-factor sweep built on the fly")
@@ -462,14 +476,16 @@ def sweep(
     """A one-factor sweep: the shipped grid of the factor (`velocity`: its cells, the baselines as published among
     them), with what the options change; the same path as `run`, then the sweep's own figure (final success and
     AUC against the factor) into <results>/figures."""
-    from .experiment.grid import expand, sweep_grid
+    from .experiment.grid import expand_cells, sweep_grid
 
     try:
         grid = sweep_grid(factor, task, values, methods, 1 if smoke else seeds)
-        runs, skipped = expand(grid, epochs=epochs, smoke=smoke)
+        cells, skipped = expand_cells(grid, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    _execute(grid.name, smoke, runs, skipped, results, jobs, launcher, dry_run, force, address)
+    runs = [run for _, run in cells]
+    _execute(grid.name, smoke, runs, _readings(grid, cells), skipped, results, jobs, launcher, dry_run, force,
+             address)
     if not dry_run:
         from .analysis.figures import make_figures
         from .analysis.sweep_figure import sweep_figure_spec
@@ -623,8 +639,8 @@ def plot(
 
 def _print_figures(drawn) -> None:
     for figure in drawn:
-        state = "no data" if figure.empty else "partial" if figure.partial else "complete"
-        console.print(f"fig {figure.id}: {figure.path} ({state})", markup=False, highlight=False)
+        console.print(f"fig {figure.id}: {figure.path} ({figure.state or 'complete'})", markup=False,
+                      highlight=False)
         for line in figure.missing + figure.notes:
             console.print(f"  {line}", style="yellow", markup=False, highlight=False)
 

@@ -319,6 +319,38 @@ def test_a_smoke_schedule_covering_more_cells_is_not_chosen_over_the_reference_o
     assert not figure_data(load(only_smoke), FIGURES["3a"]).empty  # with nothing else, smoke runs still show
 
 
+def _write_grid_cells(root, grid, task, smoke, skip=()):
+    """Every run ``grid`` (its ``--smoke`` form with ``smoke``) asks of ``task``, stored with a flat curve."""
+    from dherbench.experiment.grid import expand_cells
+
+    cells, _ = expand_cells(grid, smoke=smoke, resolve=False)
+    for cell, c in cells:
+        if c.task == task and (c.method, cell.variant) not in skip:
+            write_run(root, c.task, c.method, c.seed, [0.0] * c.epochs, velocity=c.velocity, epochs=c.epochs,
+                      episodes_per_epoch=c.episodes_per_epoch, test_episodes=c.test_episodes,
+                      hyperparameters=c.hyperparameters, env_kwargs=c.env_kwargs)
+
+
+def test_a_smoke_figure_expects_the_smoke_grids_seeds_and_says_smoke(tmp_path):
+    """A finished `run fig3 --smoke` is one seed per cell: not "4 of 5 seeds missing", and its title says smoke."""
+    from dherbench.analysis.figures import state_title
+    from dherbench.experiment.grid import load_grid
+
+    grid = load_grid("fig3")
+    _write_grid_cells(tmp_path / "whole", grid, "dy-reaching", smoke=True)
+    data = figure_data(load(tmp_path / "whole"), FIGURES["3a"])
+    assert data.smoke and not data.partial and not data.missing_lines()
+    assert all(m.expected == {0} and m.seeds == [0] for m in data.methods)
+    assert state_title("Figure 3a", data) == "Figure 3a (smoke)"
+    _write_grid_cells(tmp_path / "short", grid, "dy-reaching", smoke=True, skip={("her", "published")})
+    short = figure_data(load(tmp_path / "short"), FIGURES["3a"])
+    assert short.partial and state_title("Figure 3a", short) == "Figure 3a (smoke, partial)"
+    assert short.missing_lines() == ["DDPG+HER (as published, goal at reset): 1 of 1 seeds missing"]
+    _write_grid_cells(tmp_path / "reference", grid, "dy-reaching", smoke=False)
+    reference = figure_data(load(tmp_path / "reference"), FIGURES["3a"])  # the grid's own 5 seeds: no smoke
+    assert not reference.smoke and not reference.partial and state_title("Figure 3a", reference) == "Figure 3a"
+
+
 # --- every method visible, bands labelled by what they are --------------------------------------------------
 
 

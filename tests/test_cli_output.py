@@ -109,6 +109,19 @@ def test_status_of_a_grid_with_variants_names_each_runs_variant_whole_in_a_pipe(
         assert line.split()[3] == (row["variant"] or "0.011"), line  # the grid's own cell: an empty variant
 
 
+def test_runs_of_one_task_method_velocity_and_seed_are_told_apart_as_they_finish(tmp_path):
+    """A grid with a variant: each finished run's line says which of its method's cells it is, as the legend does."""
+    (tmp_path / "two.toml").write_text('tasks = ["dy-snake"]\nmethods = ["plain"]\nbase_label = "Huber loss"\n'
+                                       '[variants.squared]\nlabel = "squared loss"\nmethods = ["plain"]\n'
+                                       'hyperparameters = { td_loss = "squared" }\n')
+    result = _invoke("run", str(tmp_path / "two.toml"), "--smoke", "--jobs", "1", "--results", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    finished = [line for line in result.output.splitlines() if line.startswith("[")]
+    assert len(finished) == 2 and len({line.split()[2] for line in finished}) == 2, result.output  # two run ids
+    assert any(" plain (Huber loss) v=" in line for line in finished), result.output
+    assert any(" plain (squared loss) v=" in line for line in finished), result.output
+
+
 def test_status_without_variants_has_no_variant_column(results):
     header = _invoke("status", "--results", str(results)).output.splitlines()[1]
     assert header.split() == ["run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU", "time"]

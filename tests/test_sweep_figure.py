@@ -59,7 +59,9 @@ def test_dherbench_sweep_runs_the_cells_then_draws_the_sweep_s_figure(tmp_path):
                                       "--jobs", "1", "--results", str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "1 of 1 runs finished" in result.output
-    assert (tmp_path / "figures" / "figsweep-velocity.png").exists() and "(complete)" in result.output
+    # every cell the smoke sweep asks for is there: "smoke", not "partial"
+    assert (tmp_path / "figures" / "figsweep-velocity.png").exists()
+    assert "figsweep-velocity.png (smoke)" in result.output
     dry = CliRunner().invoke(app, ["sweep", "velocity", "--dry-run", "--seeds", "3", "--results", str(tmp_path / "x")])
     assert dry.exit_code == 0 and "sweep-velocity: 54 runs" in dry.output  # 6 cells x 3 speeds x 3 seeds
     assert not (tmp_path / "x" / "figures").exists()  # a plan draws nothing

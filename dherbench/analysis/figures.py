@@ -16,6 +16,8 @@ something else get hollow markers, and the caption says which style is which. A 
 points (a figure's default, or ``--smooth``); the caption names the window, and
 scores are always computed unsmoothed. The grid a figure comes from says which cells and seeds it
 should have; missing ones are listed and the figure's title says "partial".
+Drawn from ``--smoke`` runs, a figure expects the seeds of the grid's smoke
+form and its title says "smoke": a check that everything runs, not a result.
 Runs still training are drawn as far as they go (and make a figure partial);
 the numbers in the report use complete runs only.
 """
@@ -144,15 +146,15 @@ def figure_grid(name: str):
         return None
 
 
-def expected_seeds(grid) -> dict[tuple[str, str, float, str | None], set[int]]:
-    """(task, method, velocity, variant) -> the seeds ``grid`` asks for (any schedule: cells, not run ids);
-    nothing for no grid."""
+def expected_seeds(grid, smoke: bool = False) -> dict[tuple[str, str, float, str | None], set[int]]:
+    """(task, method, velocity, variant) -> the seeds ``grid`` asks for (any schedule: cells, not run ids),
+    ``smoke``: those of its ``--smoke`` form; nothing for no grid."""
     from ..experiment.grid import expand_cells
 
     if grid is None:
         return {}
     try:
-        runs, _ = expand_cells(grid, resolve=False)
+        runs, _ = expand_cells(grid, smoke=smoke, resolve=False)
     except ValueError:  # a grid that names what no longer exists: nothing is expected
         return {}
     cells: dict[tuple[str, str, float, str | None], set[int]] = {}
@@ -229,6 +231,10 @@ class FigureData:
         return next((m for m in self.methods if m.method == method and m.variant == variant), None)
 
     @property
+    def smoke(self) -> bool:
+        return self.selection is not None and self.selection.smoke
+
+    @property
     def partial(self) -> bool:
         return any(m.missing or m.in_progress for m in self.methods)
 
@@ -286,7 +292,7 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) 
     cells = figure_cells(spec, grid)
     variants = {m: grid.variants_of(m) for m in spec.methods} if grid is not None else {}
     selection = select(frame, task, velocity, spec.methods, variants, grid_request(grid, task))
-    expected = expected_seeds(grid)
+    expected = expected_seeds(grid, smoke=selection.smoke)
     methods = []
     for method, variant in cells:
         name = variant.name if variant is not None else None
@@ -304,6 +310,20 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) 
         notes += [f"run {r.run_id} ({r.method}, seed {r.seed}) failed at epoch {r.epochs_done} of {r.epochs_planned}"
                   for r in failed.itertuples()]
     return FigureData(spec, velocity, methods, selection, notes)
+
+
+def figure_state(empty: bool, partial: bool, smoke: bool) -> str:
+    """What a figure's title, `dherbench plot` and REPORT.md say of its data: "no data", "smoke" (``--smoke``
+    runs), "partial" (seeds missing or still training), both, or "" (complete)."""
+    if empty:
+        return "no data"
+    return ", ".join(tag for tag, on in (("smoke", smoke), ("partial", partial)) if on)
+
+
+def state_title(title: str, data) -> str:
+    """``title`` with its data's state, e.g. "Figure 3a: ... (smoke, partial)"."""
+    state = figure_state(data.empty, data.partial, data.smoke)
+    return f"{title} ({state})" if state else title
 
 
 def _footnote(parts: list[str], width: int = 120, limit: int = 4) -> str:
@@ -420,7 +440,7 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
     # many curves (Dy-Snake's 12: six cells in two losses): the legend goes beside the axes, not over the curves
     outside = len(data.methods) > LEGEND_INSIDE_MAX
     fig, ax = plt.subplots(figsize=(11.0 if outside else 6.4, 4.6), dpi=100)
-    title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
+    title = state_title(data.spec.title, data)
     ax.set_title(title, fontsize=11)
     ax.set_xlabel(_x_label(data))
     ax.set_ylabel("test success rate")
@@ -471,8 +491,9 @@ class OverviewData:
     values: np.ndarray  # methods x columns: mean final success over complete runs (NaN: none)
     counts: np.ndarray  # complete runs per cell
     running: np.ndarray  # incomplete runs per cell
-    expected: np.ndarray  # seeds the full grid asks for per cell
+    expected: np.ndarray  # seeds the full grid asks for per cell (its smoke form's where the runs are smoke)
     notes: list[str] = field(default_factory=list)
+    smoke: bool = False  # some column drawn from --smoke runs
 
     @property
     def partial(self) -> bool:
@@ -489,7 +510,7 @@ def run_final_scores(curves_: list[np.ndarray]) -> np.ndarray:
 
 def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     grid_spec = figure_grid(grid)
-    cells = expected_seeds(grid_spec)
+    cells, smoke_cells = expected_seeds(grid_spec), expected_seeds(grid_spec, smoke=True)
     methods = list(METHODS)
     columns = sorted({(t, v) for (t, _, v, _) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
     if not frame.empty:
@@ -500,12 +521,13 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     counts = np.zeros_like(values, dtype=int)
     running = np.zeros_like(counts)
     expected = np.zeros_like(counts)
-    notes = []
+    notes, smoke = [], False
     for j, (task, velocity) in enumerate(columns):
         selection = select(frame, task, velocity, methods, request=grid_request(grid_spec, task))
         notes += [f"{get_task(task).paper_name} v={velocity:g}: {line}" for line in selection.ignored]
+        smoke |= selection.smoke
         for i, method in enumerate(methods):
-            expected[i, j] = len(_expected_for(cells, task, velocity, method))
+            expected[i, j] = len(_expected_for(smoke_cells if selection.smoke else cells, task, velocity, method))
             _, matrix, run_ids = curves(selection, method)
             if not run_ids:
                 continue
@@ -515,7 +537,7 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
             running[i, j] = len(run_ids) - len(done)
             if done:
                 values[i, j] = float(np.mean(run_final_scores(done)))
-    return OverviewData(columns, methods, values, counts, running, expected, notes)
+    return OverviewData(columns, methods, values, counts, running, expected, notes, smoke)
 
 
 def _task_order():
@@ -528,7 +550,7 @@ def plot_overview(data: OverviewData, path: Path) -> None:
     plt = _figure()
     n_rows, n_cols = len(data.methods), max(len(data.columns), 1)
     fig, ax = plt.subplots(figsize=(max(6.4, 1.0 * n_cols + 2.4), 4.8), dpi=100)
-    title = FIGURES["overview"].title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
+    title = state_title(FIGURES["overview"].title, data)
     ax.set_title(title, fontsize=10)
     shown = np.ma.masked_invalid(data.values) if data.values.size else np.ma.masked_all((n_rows, n_cols))
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.88")
@@ -580,6 +602,10 @@ class FigureParts:
     def empty(self) -> bool:
         return all(d.empty for _, d in self.parts())
 
+    @property
+    def smoke(self) -> bool:
+        return any(d.smoke for _, d in self.parts())
+
     def missing_lines(self) -> list[str]:
         return [f"{label}: {line}" for label, d in self.parts() for line in d.missing_lines()]
 
@@ -622,7 +648,7 @@ def plot_final(data: FinalData, path: Path) -> None:
     """Per task a group of cells: each complete run's final success (dots) and their mean with its interval."""
     plt = _figure()
     fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=100)
-    title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
+    title = state_title(data.spec.title, data)
     fig.suptitle(title, fontsize=10, x=0.01, ha="left")
     ax.set_ylabel("final test success")
     ax.set_ylim(-0.03, 1.03)
@@ -671,6 +697,12 @@ class FigureResult:
     empty: bool
     missing: list[str]
     notes: list[str]
+    smoke: bool = False
+
+    @property
+    def state(self) -> str:
+        """"no data", "smoke", "partial", both, or "" (complete): ``figure_state``."""
+        return figure_state(self.empty, self.partial, self.smoke)
 
 
 def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str | Path, fmt: str = "png",
@@ -687,11 +719,13 @@ def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str |
 
         sweep = sweep_data(frame, spec)
         plot_sweep(sweep, path)
-        return FigureResult(spec.id, path, sweep.partial, sweep.empty, sweep.missing_lines(), sweep.notes())
+        return FigureResult(spec.id, path, sweep.partial, sweep.empty, sweep.missing_lines(), sweep.notes(),
+                            sweep.smoke)
     if spec.kind == "final":
         final = final_data(frame, spec)
         plot_final(final, path)
-        return FigureResult(spec.id, path, final.partial, final.empty, final.missing_lines(), final.notes())
+        return FigureResult(spec.id, path, final.partial, final.empty, final.missing_lines(), final.notes(),
+                            final.smoke)
     if spec.kind == "overview":
         data = overview_data(frame, spec.grid)
         plot_overview(data, path)
@@ -702,10 +736,10 @@ def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str |
                 missing.append(f"{_row_label(method)}: {int(short.sum())} of {int((data.expected[i] > 0).sum())} "
                                f"cells short of complete seeds ({int((data.expected[i] - data.counts[i])[short].sum())}"
                                f" of {int(data.expected[i].sum())} runs not complete)")
-        return FigureResult(spec.id, path, data.partial, data.empty, missing, data.notes)
+        return FigureResult(spec.id, path, data.partial, data.empty, missing, data.notes, data.smoke)
     data = figure_data(frame, spec)
     plot_curves(data, path, smooth)
-    return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes)
+    return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes, data.smoke)
 
 
 def make_figures(results_dir: str | Path, figure_ids=None, fmt: str = "png", frame: pd.DataFrame | None = None,

@@ -204,6 +204,11 @@ class Selection:
     ignored: list[str] = field(default_factory=list)  # "N runs at schedule ..." lines
 
     @property
+    def smoke(self) -> bool:
+        """Whether the chosen schedule is a ``--smoke`` one (a check that everything runs, not a result)."""
+        return not self.frame.empty and "smoke" in self.frame.columns and bool(self.frame["smoke"].any())
+
+    @property
     def runs(self) -> pd.DataFrame:
         """One row per run: run_id, method, seed, epochs_done, epochs_planned, complete, failed."""
         cols = ["run_id", "task", "velocity", "method", "seed", "epochs_done", "epochs_planned", "complete", "failed"]

@@ -921,7 +921,7 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
     drawn_by_id = {d.id: d for d in drawn}
     for fid, spec in FIGURES.items():
         result = drawn_by_id.get(fid)
-        state = "" if result is None else " (no data)" if result.empty else " (partial)" if result.partial else ""
+        state = f" ({result.state})" if result is not None and result.state else ""
         out += [f"## {spec.title}{state}", ""]
         if result is not None:
             out += [f"![{spec.title}](figures/{result.path.name})", ""]

@@ -22,7 +22,7 @@ import pandas as pd
 from ..environments import get_task
 from . import stats
 from .figures import (FIGURES, FINAL_FRACTION, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec,
-                      MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval)
+                      MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval, state_title)
 
 # (metric, the panel's axis label)
 SWEEP_METRICS = (("final", "final test success"), ("auc", "AUC (mean test success over training)"))
@@ -78,7 +78,7 @@ def plot_sweep(data: SweepData, path: Path) -> None:
     """Two panels (final success, AUC) against velocity; each cell a line through its means, with intervals."""
     plt = _figure()
     fig, axes = plt.subplots(1, len(SWEEP_METRICS), figsize=(12.0, 4.6), dpi=100, sharey=True)
-    title = data.spec.title + (" (no data)" if data.empty else " (partial)" if data.partial else "")
+    title = state_title(data.spec.title, data)
     fig.suptitle(title, fontsize=11, x=0.01, ha="left")
     velocities = list(data.points)
     span = (max(velocities) - min(velocities)) if len(velocities) > 1 else 1.0
