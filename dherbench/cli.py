@@ -638,10 +638,11 @@ def plot(
 
 
 def _print_figures(drawn) -> None:
+    """A line per figure and its state, then what it lacks; "no data" alone says that every cell is missing."""
     for figure in drawn:
         console.print(f"fig {figure.id}: {figure.path} ({figure.state or 'complete'})", markup=False,
                       highlight=False)
-        for line in figure.missing + figure.notes:
+        for line in ([] if figure.empty else figure.missing) + figure.notes:
             console.print(f"  {line}", style="yellow", markup=False, highlight=False)
 
 

@@ -319,13 +319,14 @@ def test_a_smoke_schedule_covering_more_cells_is_not_chosen_over_the_reference_o
     assert not figure_data(load(only_smoke), FIGURES["3a"]).empty  # with nothing else, smoke runs still show
 
 
-def _write_grid_cells(root, grid, task, smoke, skip=()):
-    """Every run ``grid`` (its ``--smoke`` form with ``smoke``) asks of ``task``, stored with a flat curve."""
+def _write_grid_cells(root, grid, task, smoke, skip=(), velocity=None):
+    """Every run ``grid`` (its ``--smoke`` form with ``smoke``) asks of ``task`` (at ``velocity``; None: every
+    one), stored with a flat curve."""
     from dherbench.experiment.grid import expand_cells
 
     cells, _ = expand_cells(grid, smoke=smoke, resolve=False)
     for cell, c in cells:
-        if c.task == task and (c.method, cell.variant) not in skip:
+        if c.task == task and (c.method, cell.variant) not in skip and velocity in (None, c.velocity):
             write_run(root, c.task, c.method, c.seed, [0.0] * c.epochs, velocity=c.velocity, epochs=c.epochs,
                       episodes_per_epoch=c.episodes_per_epoch, test_episodes=c.test_episodes,
                       hyperparameters=c.hyperparameters, env_kwargs=c.env_kwargs)
@@ -349,6 +350,28 @@ def test_a_smoke_figure_expects_the_smoke_grids_seeds_and_says_smoke(tmp_path):
     _write_grid_cells(tmp_path / "reference", grid, "dy-reaching", smoke=False)
     reference = figure_data(load(tmp_path / "reference"), FIGURES["3a"])  # the grid's own 5 seeds: no smoke
     assert not reference.smoke and not reference.partial and state_title("Figure 3a", reference) == "Figure 3a"
+
+
+def test_plot_says_smoke_per_figure_and_lists_nothing_under_one_with_no_data(tmp_path):
+    from dherbench.experiment.grid import load_grid
+
+    _write_grid_cells(tmp_path, load_grid("fig3"), "dy-reaching", smoke=True)
+    result = CliRunner().invoke(app, ["plot", "3a", "4", "--results", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert lines[0].startswith("fig 3a: ") and lines[0].endswith("fig3a.png (smoke)"), result.output
+    assert lines[1].startswith("fig 4: ") and lines[1].endswith("(no data)") and len(lines) == 2, result.output
+
+
+def test_a_smoke_sweep_of_one_speed_expects_the_smoke_seeds_at_the_others_too(tmp_path):
+    from dherbench.analysis.sweep_figure import sweep_data
+    from dherbench.experiment.grid import load_grid
+
+    _write_grid_cells(tmp_path, load_grid("velocity"), "dy-reaching", smoke=True, velocity=0.011)
+    sweep = sweep_data(load(tmp_path), FIGURES["velocity"])
+    assert sweep.smoke and sweep.partial and not sweep.points[0.011].partial
+    assert all(m.expected == {0} for _, part in sweep.parts() for m in part.methods)
+    assert "v=0.001: DHER: 1 of 1 seeds missing" in sweep.missing_lines()
 
 
 # --- every method visible, bands labelled by what they are --------------------------------------------------

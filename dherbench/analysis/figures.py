@@ -281,9 +281,10 @@ def _ranges(values: list[int]) -> str:
     return ", ".join(out)
 
 
-def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) -> FigureData:
+def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None,
+                smoke: bool | None = None) -> FigureData:
     """The runs and curves of one curve figure (or of one task of a final-success figure), with what is
-    missing against its grid."""
+    missing against its grid (``smoke``: against its ``--smoke`` form; None: where the runs are smoke ones)."""
     task = task or spec.task
     if task is None:
         raise ValueError(f"figure {spec.id} has no curves of its own; use overview_data or final_data")
@@ -292,7 +293,7 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None) 
     cells = figure_cells(spec, grid)
     variants = {m: grid.variants_of(m) for m in spec.methods} if grid is not None else {}
     selection = select(frame, task, velocity, spec.methods, variants, grid_request(grid, task))
-    expected = expected_seeds(grid, smoke=selection.smoke)
+    expected = expected_seeds(grid, smoke=selection.smoke if smoke is None else smoke)
     methods = []
     for method, variant in cells:
         name = variant.name if variant is not None else None
@@ -521,13 +522,15 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     counts = np.zeros_like(values, dtype=int)
     running = np.zeros_like(counts)
     expected = np.zeros_like(counts)
-    notes, smoke = [], False
-    for j, (task, velocity) in enumerate(columns):
-        selection = select(frame, task, velocity, methods, request=grid_request(grid_spec, task))
+    notes = []
+    selections = [select(frame, task, velocity, methods, request=grid_request(grid_spec, task))
+                  for task, velocity in columns]
+    smoke = any(s.smoke for s in selections)
+    for j, ((task, velocity), selection) in enumerate(zip(columns, selections)):
         notes += [f"{get_task(task).paper_name} v={velocity:g}: {line}" for line in selection.ignored]
-        smoke |= selection.smoke
+        alike = selection.smoke or (smoke and selection.frame.empty)  # an empty column beside smoke ones: smoke
         for i, method in enumerate(methods):
-            expected[i, j] = len(_expected_for(smoke_cells if selection.smoke else cells, task, velocity, method))
+            expected[i, j] = len(_expected_for(smoke_cells if alike else cells, task, velocity, method))
             _, matrix, run_ids = curves(selection, method)
             if not run_ids:
                 continue
@@ -625,7 +628,16 @@ class FinalData(FigureParts):
 
 
 def final_data(frame: pd.DataFrame, spec: FigureSpec) -> FinalData:
-    return FinalData(spec, {task: figure_data(frame, spec, task) for task in spec.tasks})
+    parts = {task: figure_data(frame, spec, task) for task in spec.tasks}
+    return FinalData(spec, smoke_alike(parts, lambda task: figure_data(frame, spec, task, smoke=True)))
+
+
+def smoke_alike(parts: dict, smoke_part) -> dict:
+    """A figure's parts, those with no runs against the grid's ``--smoke`` form (``smoke_part(key)``) where
+    another is drawn from smoke runs: a smoke run of one speed is not five seeds missing at the others."""
+    if not any(d.smoke for d in parts.values()):
+        return parts
+    return {key: smoke_part(key) if d.empty else d for key, d in parts.items()}
 
 
 def final_scores(m: MethodData) -> np.ndarray:

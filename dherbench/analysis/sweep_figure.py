@@ -22,7 +22,8 @@ import pandas as pd
 from ..environments import get_task
 from . import stats
 from .figures import (FIGURES, FINAL_FRACTION, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec,
-                      MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval, state_title)
+                      MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval, smoke_alike,
+                      state_title)
 
 # (metric, the panel's axis label)
 SWEEP_METRICS = (("final", "final test success"), ("auc", "AUC (mean test success over training)"))
@@ -64,7 +65,10 @@ def _shipped_variants():
 
 
 def sweep_data(frame: pd.DataFrame, spec: FigureSpec) -> SweepData:
-    return SweepData(spec, {v: figure_data(frame, dataclasses.replace(spec, velocity=v)) for v in spec.velocities})
+    def at(velocity: float, smoke: bool | None = None) -> FigureData:
+        return figure_data(frame, dataclasses.replace(spec, velocity=velocity), smoke=smoke)
+
+    return SweepData(spec, smoke_alike({v: at(v) for v in spec.velocities}, lambda v: at(v, smoke=True)))
 
 
 def scores(m: MethodData, metric: str) -> np.ndarray:
