@@ -418,7 +418,7 @@ class _Progress:
             what = (f"{config.task} {self._method(config)} v={config.velocity:g} seed {config.seed}" if config else "")
             line = f"[{self.reported}/{len(self.todo)}] {result['status']:<8} {result['run_id']}  {what}"
             if result.get("seconds"):
-                line += f"  {result['seconds'] / 60:.1f} min"
+                line += f"  {result['seconds'] / 60:.1f} min wall"  # this call's; `status` gives CPU time
             printer.print(line, markup=False, highlight=False)
         if self.live is not None:
             self.live.update(self._table(update))
