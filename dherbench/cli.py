@@ -232,12 +232,10 @@ def _say_train_interrupted(config, out: Path, code: int) -> None:
 
 
 def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
-    """The grid, its runs resolved with the training stack (as `run` launches them), their readings
-    (``_readings``) and the cells it skips."""
+    """The grid and its (cell, run) pairs, resolved with the training stack (as `run` launches them)."""
     from .experiment.grid import expand_cells
 
-    grid, cells, skipped = _expanded(grid_name, expand_cells, seeds, epochs, smoke)
-    return grid, [run for _, run in cells], _readings(grid, cells), skipped
+    return _expanded(grid_name, expand_cells, seeds, epochs, smoke)
 
 
 def _readings(grid, cells) -> dict[str, str]:
@@ -269,15 +267,16 @@ def _hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
 
 
-def _execute(grid_name: str, smoke: bool, runs, readings: dict[str, str], skipped, results: Path | None,
-             jobs: int | None, launcher: str, dry_run: bool, force: bool, address: str | None) -> None:
-    """The body shared by `run` and `sweep`: plan, then launch what is missing (``readings``: ``_readings``)."""
+def _execute(grid, smoke: bool, cells, skipped, results: Path | None, jobs: int | None, launcher: str,
+             dry_run: bool, force: bool, address: str | None) -> None:
+    """The body shared by `run` and `sweep`: plan, then launch what is missing of ``cells`` ((cell, run) pairs)."""
     from .experiment.interrupt import Interrupted, WorkerLost
     from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
     from .experiment.plan import check_writable, plan
     from .experiment.preflight import check_buildable
 
-    name, out = grid_name + (" (smoke)" if smoke else ""), _results(results, smoke)
+    runs = [run for _, run in cells]
+    name, out = grid.name + (" (smoke)" if smoke else ""), _results(results, smoke)
     try:
         if launcher not in LAUNCHERS:
             raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
@@ -307,7 +306,7 @@ def _execute(grid_name: str, smoke: bool, runs, readings: dict[str, str], skippe
     except ValueError as error:
         _fail(str(error))
     jobs = jobs or os.cpu_count() or 1
-    progress = _Progress(name, todo, out, jobs, readings)
+    progress = _Progress(name, todo, out, jobs, _readings(grid, cells))
     try:
         with progress:
             results = launch(todo, out, jobs, launcher, force=force, ray_address=address, on_update=progress.update)
@@ -351,11 +350,10 @@ class _Progress:
 
     HEARTBEAT_S = 60.0
 
-    def __init__(self, name: str, todo, out: Path, jobs: int, readings: dict[str, str] | None = None):
+    def __init__(self, name: str, todo, out: Path, jobs: int, readings: dict[str, str]):
         from .experiment.plan import Pace
 
-        self.name, self.todo, self.out, self.jobs = name, todo, out, jobs
-        self.readings = readings or {}
+        self.name, self.todo, self.out, self.jobs, self.readings = name, todo, out, jobs, readings
         self.pace = Pace(todo, out, jobs)
         self.by_id = {c.run_id: c for c in todo}
         self.reported = 0
@@ -453,8 +451,8 @@ def run(
     force: Force = False,
 ) -> None:
     """Run every missing or incomplete run of a grid; finished runs are skipped."""
-    spec, runs, readings, skipped = _grid_runs(grid, seeds, epochs, smoke)
-    _execute(spec.name, smoke, runs, readings, skipped, results, jobs, launcher, dry_run, force, address)
+    spec, cells, skipped = _grid_runs(grid, seeds, epochs, smoke)
+    _execute(spec, smoke, cells, skipped, results, jobs, launcher, dry_run, force, address)
 
 
 @app.command(short_help="a one-factor sweep built on the fly")
@@ -483,9 +481,7 @@ def sweep(
         cells, skipped = expand_cells(grid, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    runs = [run for _, run in cells]
-    _execute(grid.name, smoke, runs, _readings(grid, cells), skipped, results, jobs, launcher, dry_run, force,
-             address)
+    _execute(grid, smoke, cells, skipped, results, jobs, launcher, dry_run, force, address)
     if not dry_run:
         from .analysis.figures import make_figures
         from .analysis.sweep_figure import sweep_figure_spec

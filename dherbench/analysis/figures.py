@@ -313,17 +313,18 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None,
     return FigureData(spec, velocity, methods, selection, notes)
 
 
-def figure_state(empty: bool, partial: bool, smoke: bool) -> str:
-    """What a figure's title, `dherbench plot` and REPORT.md say of its data: "no data", "smoke" (``--smoke``
-    runs), "partial" (seeds missing or still training), both, or "" (complete)."""
-    if empty:
+def figure_state(data) -> str:
+    """What a figure's title, `dherbench plot` and REPORT.md say of its data (anything with ``empty``,
+    ``partial`` and ``smoke``): "no data", "smoke" (``--smoke`` runs), "partial" (seeds missing or still
+    training), both, or "" (complete)."""
+    if data.empty:
         return "no data"
-    return ", ".join(tag for tag, on in (("smoke", smoke), ("partial", partial)) if on)
+    return ", ".join(tag for tag, on in (("smoke", data.smoke), ("partial", data.partial)) if on)
 
 
 def state_title(title: str, data) -> str:
     """``title`` with its data's state, e.g. "Figure 3a: ... (smoke, partial)"."""
-    state = figure_state(data.empty, data.partial, data.smoke)
+    state = figure_state(data)
     return f"{title} ({state})" if state else title
 
 
@@ -511,7 +512,7 @@ def run_final_scores(curves_: list[np.ndarray]) -> np.ndarray:
 
 def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     grid_spec = figure_grid(grid)
-    cells, smoke_cells = expected_seeds(grid_spec), expected_seeds(grid_spec, smoke=True)
+    cells = expected_seeds(grid_spec)
     methods = list(METHODS)
     columns = sorted({(t, v) for (t, _, v, _) in cells}, key=lambda c: (list(_task_order()).index(c[0]), c[1]))
     if not frame.empty:
@@ -526,6 +527,7 @@ def overview_data(frame: pd.DataFrame, grid: str = "full") -> OverviewData:
     selections = [select(frame, task, velocity, methods, request=grid_request(grid_spec, task))
                   for task, velocity in columns]
     smoke = any(s.smoke for s in selections)
+    smoke_cells = expected_seeds(grid_spec, smoke=True) if smoke else {}
     for j, ((task, velocity), selection) in enumerate(zip(columns, selections)):
         notes += [f"{get_task(task).paper_name} v={velocity:g}: {line}" for line in selection.ignored]
         alike = selection.smoke or (smoke and selection.frame.empty)  # an empty column beside smoke ones: smoke
@@ -714,7 +716,7 @@ class FigureResult:
     @property
     def state(self) -> str:
         """"no data", "smoke", "partial", both, or "" (complete): ``figure_state``."""
-        return figure_state(self.empty, self.partial, self.smoke)
+        return figure_state(self)
 
 
 def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str | Path, fmt: str = "png",
