@@ -18,7 +18,7 @@ from pathlib import Path
 
 from dherbench.analysis import FIGURES, load
 from dherbench.analysis.figures import figure_data
-from dherbench.analysis.report import cell_scores
+from dherbench.analysis.scores import cell_scores
 from dherbench.analysis.sweep_figure import sweep_data
 from dherbench.baselines.methods import METHODS
 from dherbench.environments.registry import get_task
@@ -34,7 +34,7 @@ VELOCITY_CELLS = (("plain", None), ("plain", "published"), ("her", None), ("her"
                   ("dher", None))
 VELOCITY_HEADER = ("| Dy-Reaching cell | " + " | ".join(f"v = {v:g}" for v in FIGURES["velocity"].velocities)
                    + " |\n|---|---|---|---|\n")
-VELOCITY_SEEDS = 3  # seeds 0-2 at the paper's schedule (issue 30); velocity.toml's seeds 3-4 are for later
+VELOCITY_SEEDS = 3  # the velocity sweep's runs so far: seeds 0-2 at the paper's schedule; its seeds 3-4 are for later
 VELOCITY_COUNT = re.compile(r"\*\*What the finished velocity runs show\*\* \(\d+ of the grid's \d+")
 # Dy-Snake: (figure, method, the variant with the Huber loss, the variant with the squared loss, the row's name)
 SNAKE_CELLS = (("6", "plain", None, "squared", None), ("6", "her", None, "squared", None),

@@ -171,7 +171,9 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     assert text.count("**Squared TD loss: ") == 2 and "| claim | like for like | as published | squared TD loss |" in text
     assert "## Why Dy-Snake's DQN fails" in text and "**No data yet.**" in text
     assert "\\|DHER - DQN\\|" in text  # a "|" in a test's label does not end its table cell
-    assert "## Why the paper's Figure 3 looks as it does" in text and text.count("**Not decided yet**") == 2
+    # the goal-view section's two findings and the speed-unit one wait for runs the synthetic results lack
+    assert "## Why the paper's Figure 3 looks as it does" in text and text.count("**Not decided yet**") == 3
+    assert "## Why Figure 3b may have moved its goal faster: the speed unit" in text
     assert "| 3a-3c pooled: DDPG (dense-2) live > DDPG (dense-2) as published |" in text
     assert "| DHER | 5 / 5 |" in text  # a figure table row: seeds complete / expected
     assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
@@ -226,7 +228,7 @@ def test_empty_results_plot_no_data_without_crashing(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3c, 4, 5, 6, 7, velocity, goalview, overview"),
+    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3b-arc, 3c, 4, 5, 6, 7, velocity, goalview, goalview-arc, overview"),
     (["plot", "--smooth", "0"], "smooth must be a whole number of points >= 1"),
     (["plot", "--format", "jpg"], "unknown format 'jpg'; choose one of png, pdf, svg"),
     (["render", "nosuchrun"], "no run 'nosuchrun' under"),
@@ -378,6 +380,10 @@ def test_a_smoke_sweep_of_one_speed_expects_the_smoke_seeds_at_the_others_too(tm
 
 
 def _drawn_axes(monkeypatch, results, figure_id):
+    return _drawn_figure(monkeypatch, results, figure_id).axes[0]
+
+
+def _drawn_figure(monkeypatch, results, figure_id):
     import matplotlib.figure
 
     seen = []
@@ -389,7 +395,7 @@ def _drawn_axes(monkeypatch, results, figure_id):
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
     make_figures(results, [figure_id])
-    return seen[-1].axes[0]
+    return seen[-1]
 
 
 def test_identical_curves_stay_distinguishable_and_bands_say_what_they_are(tmp_path, monkeypatch):
@@ -405,11 +411,11 @@ def test_identical_curves_stay_distinguishable_and_bands_say_what_they_are(tmp_p
     assert len(lines) == 3
     styles = {(str(line.get_linestyle()), str(line.get_marker())) for line in lines.values()}
     assert len(styles) == 3 and all(marker not in ("None", "", " ") for _, marker in styles)
-    labels = sorted(lines)
-    assert any(label.startswith("DHER (n=5") and "95% bootstrap CI" in label for label in labels), labels
-    assert any(label.startswith("DDPG+HER (live goal) (n=2") and "range of the 2 seeds" in label
-               for label in labels), labels
-    assert any(label.startswith("DDPG (live goal) (n=1") and "no band" in label for label in labels), labels
+    # the caption says once what n and the bands are; the legend gives n only where a curve differs
+    assert sorted(lines) == ["DDPG (live goal) (n=1)", "DDPG+HER (live goal) (n=2)", "DHER"]
+    caption = " ".join(" ".join(t.get_text() for t in ax.figure.texts).split())
+    assert "the mean of n=5 seeds each" in caption and caption.count("95% bootstrap CI") == 1, caption
+    assert "n=2: range of the 2 seeds; n=1: no band" in caption, caption
     assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 2  # none for n = 1
 
     def marked(prefix):
@@ -418,7 +424,7 @@ def test_identical_curves_stay_distinguishable_and_bands_say_what_they_are(tmp_p
         offset, step = every if isinstance(every, tuple) else (0, every or 1)
         return set(range(offset, len(line.get_xdata()), step))
 
-    assert marked("DHER (") and marked("DDPG+HER (") and not marked("DHER (") & marked("DDPG+HER (")
+    assert marked("DHER") and marked("DDPG+HER (") and not marked("DHER") & marked("DDPG+HER (")
     ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
     assert ticks and all(float(t).is_integer() for t in ticks)
 
@@ -435,7 +441,7 @@ def test_short_runs_get_integer_epoch_ticks(tmp_path, monkeypatch):
 
 
 def test_a_variant_is_its_own_curve_and_runs_made_with_other_settings_stay_out(tmp_path):
-    from dherbench.analysis.report import cell_scores
+    from dherbench.analysis.scores import cell_scores
 
     for seed in range(3):
         write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.8), velocity=0.011)
@@ -457,7 +463,7 @@ def test_a_variant_is_its_own_curve_and_runs_made_with_other_settings_stay_out(t
 
 
 def test_a_figure_s_table_in_the_report_gives_each_variant_its_own_runs(tmp_path):
-    from dherbench.analysis.report import _figure_table
+    from dherbench.analysis.markdown import figure_table as _figure_table
 
     for seed in range(2):
         write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.8), velocity=0.011)
@@ -486,39 +492,45 @@ def test_the_published_variant_is_drawn_in_its_method_s_colour_with_another_line
     assert _style(data.cell("her"), spec)[0] != _style(data.cell("her", "published"), spec)[0]  # its own dashes
 
 
-def test_snake_figures_draw_one_line_style_per_td_loss_and_say_so(tmp_path, monkeypatch):
-    from dherbench.analysis.figures import LINE_BY_STYLES, _style, line_by_note
-
+def test_snake_figures_draw_one_panel_per_td_loss_with_each_method_alike_in_both(tmp_path, monkeypatch):
+    """Figure 6's twelve curves read as Huber | squared side by side, not as one tangle on one axes."""
     squared = {"td_loss": "squared"}
     cells = [("plain", {}), ("plain", squared), ("dher", {}), ("dher", squared),
-             ("dher", {"replay.assembly": "algorithm1", **squared})]
+             ("dher", {"replay.assembly": "algorithm1"}), ("dher", {"replay.assembly": "algorithm1", **squared})]
     for method, hyper in cells:
-        write_run(tmp_path, "dy-snake", method, 0, [0.1, 0.2], epochs=2, hyperparameters=hyper)
-    data = figure_data(load(tmp_path), FIGURES["6"])
-    styles = {(m.method, m.variant): _style(m, data.spec) for m in data.methods}
-    solid, dashed = LINE_BY_STYLES[0][0], LINE_BY_STYLES[1][0]
-    assert styles[("plain", None)][0] == styles[("dher", None)][0] == solid
-    assert styles[("plain", "squared")][0] == styles[("dher", "squared")][0] == dashed
-    # the Algorithm 1 assembly with the squared loss: dashed, and hollow (it sets more than the loss)
-    assert styles[("dher", "algorithm1_squared")][0] == dashed and styles[("dher", "algorithm1_squared")][2] == "white"
-    assert styles[("dher", "squared")][2] is None
-    assert [m.run_ids != [] for m in data.methods if m.method in ("plain", "dher")].count(True) == 5
-    assert "solid td_loss=huber, dashed td_loss=squared" in line_by_note(data.spec)
-    ax = _drawn_axes(monkeypatch, tmp_path, "6")
-    labels = [line.get_label() for line in ax.get_lines()]
-    assert any(label.startswith("DQN (squared loss)") for label in labels)
-    assert any(label.startswith("DHER (Algorithm 1 assembly, squared loss)") for label in labels)
-    # twelve cells: the legend stands beside the axes, not over the curves
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+        for seed in range(2):
+            write_run(tmp_path, "dy-snake", method, seed, [0.1, 0.2], epochs=2, hyperparameters=hyper)
+    write_run(tmp_path, "dy-snake", "plain", 2, [0.1, 0.2], epochs=2, hyperparameters=squared)
+    fig = _drawn_figure(monkeypatch, tmp_path, "6")
+    huber, square = fig.axes
+    assert [huber.get_title(), square.get_title()] == ["Huber loss", "squared loss"]
+    assert huber.get_shared_y_axes().joined(huber, square)
+    assert fig.get_suptitle().startswith("Figure 6: Dy-Snake")
+    lines = [{line.get_label(): line for line in ax.get_lines()} for ax in (huber, square)]
+    assert sorted(lines[0]) == ["DHER", "DHER (Algorithm 1 assembly)", "DQN"]
+    # the panel names the loss; the one curve with another count says so, and where
+    assert sorted(lines[1]) == ["DHER", "DHER (Algorithm 1 assembly)", "DQN (n=3, squared loss)"]
 
-    renderer = FigureCanvasAgg(ax.figure).get_renderer()
-    assert ax.get_legend().get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
+    def look(line):
+        return line.get_color(), str(line.get_linestyle()), line.get_marker(), line.get_markerfacecolor()
+
+    for name in ("DHER", "DHER (Algorithm 1 assembly)"):
+        assert look(lines[0][name]) == look(lines[1][name]), name
+    assert look(lines[0]["DQN"])[:3] == look(lines[1]["DQN (n=3, squared loss)"])[:3]
+    assert lines[0]["DHER (Algorithm 1 assembly)"].get_markerfacecolor() == "white"
+    assert look(lines[0]["DHER"]) != look(lines[0]["DHER (Algorithm 1 assembly)"])
+    [legend] = fig.legends  # one, shared by the panels
+    assert [t.get_text() for t in legend.get_texts()] == ["DQN", "DHER", "DHER (Algorithm 1 assembly)",
+                                                          "DQN (n=3, squared loss)"]
+    caption = " ".join(" ".join(t.get_text() for t in fig.texts).split())
+    assert "the mean of n=2 of 5 seeds each" in caption and "band: range of the 2 seeds" in caption, caption
 
 
 def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(tmp_path):
     """Huber DQN flat at 0.05 with Q at -300, squared DQN rising to DHER's level by 800 episodes: the section
     lists each run's final Q against -50 and says the paper's curve fits the squared loss."""
-    from dherbench.analysis.report import SNAKE_TESTS, evaluate_test, snake_finding
+    from dherbench.analysis.verdicts import evaluate_test
+    from dherbench.analysis.why.snake_loss import SNAKE_TESTS, snake_finding
 
     squared = {"td_loss": "squared"}
     n = 50  # epochs of 20 episodes: 1,000 episodes
@@ -536,7 +548,7 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
         write_run(tmp_path, "dy-snake", "dense2", seed, np.full(n, 0.6), epochs=n, hyperparameters=squared)
     frame = load(tmp_path)
     figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task}
-    from dherbench.analysis.report import dense_identity
+    from dherbench.analysis.why.snake_loss import dense_identity
 
     assert "with the Huber loss on 2 of 2 seeds; with the squared loss on 0 of 2 seeds" in dense_identity(figures)
     results = [evaluate_test(t, figures) for t in SNAKE_TESTS]
@@ -594,7 +606,7 @@ def test_the_report_names_the_last_commit_of_the_analysis_code_not_the_checkout_
     import subprocess
     from pathlib import Path
 
-    from dherbench.analysis.report import ANALYSIS_PATHS, git_commit
+    from dherbench.analysis.report_provenance import ANALYSIS_PATHS, git_commit
 
     root = Path(__file__).resolve().parents[1]
     if not (root / ".git").exists():
@@ -616,7 +628,7 @@ def test_the_report_names_the_cpu_types_its_runs_were_made_on(tmp_path):
         else:
             config["provenance"]["cpu"] = cpu
         path.write_text(json.dumps(config))
-    from dherbench.analysis.report import cpu_types
+    from dherbench.analysis.report_provenance import cpu_types
     from dherbench.experiment.provenance import cpu
 
     here = cpu()
@@ -669,7 +681,8 @@ env_kwargs = { geometry = "companion" }
 def test_the_goal_view_finding_speaks_for_each_baseline(tmp_path, plain_live, expected):
     """The hypothesis tests pool Figures 3a-3c: where the goal view costs one baseline and not the other, the
     finding says so instead of "not shown"."""
-    from dherbench.analysis.report import HYPOTHESIS, evaluate_test, hypothesis_finding
+    from dherbench.analysis.verdicts import evaluate_test
+    from dherbench.analysis.why.goal_view import HYPOTHESIS, hypothesis_finding
 
     levels = {("plain", None): plain_live, ("plain", "initial"): 0.0, ("her", None): 1.0, ("her", "initial"): 0.05,
               ("dher", None): 1.0}
@@ -694,7 +707,8 @@ def test_the_goal_view_finding_speaks_for_each_baseline(tmp_path, plain_live, ex
 def test_a_comparison_across_tasks_warns_only_when_the_training_differs(tmp_path, pushing_epochs, warned):
     """Claim 4 sets DHER on Dy-Reaching against DHER on Dy-Pushing: that the tasks differ is the question,
     not a schedule mismatch; a different number of epochs is one."""
-    from dherbench.analysis.report import Test, evaluate_test
+    from dherbench.analysis.claims import Test
+    from dherbench.analysis.verdicts import evaluate_test
 
     for seed in range(2):
         write_run(tmp_path, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed), velocity=0.011)
@@ -743,7 +757,8 @@ def test_a_verdict_names_the_seeds_it_rests_on(tmp_path):
 
 def test_a_tie_says_it_is_one(tmp_path):
     """DHER and a baseline that both reach every goal: inconclusive because they tie, not for want of seeds."""
-    from dherbench.analysis.report import Test, evaluate_test
+    from dherbench.analysis.claims import Test
+    from dherbench.analysis.verdicts import evaluate_test
 
     for seed in range(3):
         for method in ("dher", "her"):

@@ -16,7 +16,7 @@ from dherbench.cli import app
 from dherbench.experiment import grid
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_GRIDS = ("fig3", "full", "goalview", "herplus", "snake", "velocity")
+PAPER_GRIDS = ("arc", "fig3", "full", "goalview", "herplus", "snake", "velocity")
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,7 @@ def test_installed_wheel_runs_the_cli_from_another_directory(wheel, tmp_path):
     assert "fig3: 135 runs" in plan.stdout
     unknown = dherbench_cli("run", "fig9")
     assert unknown.returncode == 2
-    assert "choose one of fig3, full, goalview, herplus, snake, velocity or give a path" in unknown.stderr
+    assert "choose one of arc, fig3, full, goalview, herplus, snake, velocity or give a path" in unknown.stderr
 
 
 def test_version_is_single_sourced():
@@ -140,7 +140,7 @@ def test_sb3_replay_reads_the_task_facts_from_the_env():
 
 def test_the_report_names_every_package_a_run_records():
     """REPORT.md's package table starts from provenance's list, so a package a run records is never left out."""
-    from dherbench.analysis import report
+    from dherbench.analysis import report_provenance as report
     from dherbench.experiment import provenance
 
     assert list(report.versions())[:len(provenance.PACKAGES)] == list(provenance.PACKAGES)
@@ -149,10 +149,10 @@ def test_the_report_names_every_package_a_run_records():
 
 def test_report_provenance_of_an_installed_package(tmp_path, monkeypatch):
     """An installed dherbench inside some git repository reports no commit of that repository."""
-    from dherbench.analysis import report
+    from dherbench.analysis import report_provenance as report
 
     repo = tmp_path / "somebody-elses-repo"
-    installed = repo / "venv" / "lib" / "python3.11" / "site-packages" / "dherbench" / "analysis" / "report.py"
+    installed = repo / "venv" / "lib" / "python3.11" / "site-packages" / "dherbench" / "analysis" / "report_provenance.py"
     installed.parent.mkdir(parents=True)
     installed.write_text("")
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]

@@ -123,7 +123,7 @@ def test_envs_lists_the_geometry_choices():
 
 def test_the_report_states_the_dy_snake_findings_in_figure_6s_section(tmp_path):
     from dherbench.analysis import write_report
-    from dherbench.analysis.report import FIGURE_FINDINGS
+    from dherbench.analysis.findings import FIGURE_FINDINGS
 
     text = write_report(tmp_path / "empty").path.read_text()
     section = text.split("## Figure 6: Dy-Snake", 1)[1].split("\n## ", 1)[0]

@@ -8,7 +8,8 @@
 Matplotlib, SB3 and MuJoCo are imported only by the functions that need them.
 """
 
-from .figures import FIGURES, FORMATS, METHOD_COLORS, FigureSpec, make_figures, plot_figure
+from .drawing import make_figures, plot_figure
+from .figures import FIGURES, FORMATS, METHOD_COLORS, FigureSpec
 from .load import load, select
 from .render import find_run, render_run
 from .report import CLAIMS, evaluate_claims, write_report

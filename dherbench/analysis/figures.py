@@ -5,14 +5,15 @@ final success for every task, velocity and method; or a final-success figure
 of some cells on several tasks; or a sweep figure, ``sweep_figure``: final
 success and AUC of a task's cells against the goal's speed). Its curves are test success against epochs
 (episodes on Dy-Snake), the mean over seeds with a band whose meaning depends
-on n (a 95% bootstrap CI from 3 seeds, the range of 2, none for 1; the legend
-says which). Each method has its own colour, line style and markers, so
-identical curves stay visible; a method's variants in its grid
-(``[variants.NAME]``) are drawn in the method's colour with a line style of
-their own, and the legend names them. A figure may instead draw one line style
-per value of a setting (``FigureSpec.line_by``: Dy-Snake's TD loss, solid
-Huber and dashed squared), every method in it; variants that also set
-something else get hollow markers, and the caption says which style is which. A curve may be smoothed over a window of
+on n (a 95% bootstrap CI from 3 seeds, the range of 2, none for 1). The
+caption says once how many seeds a curve has and what its band is; the legend
+gives n only for a curve whose count differs. Each method has its own colour,
+line style and markers, so identical curves stay visible; a method's variants
+in its grid (``[variants.NAME]``) are drawn in the method's colour with a line
+style of their own, and the legend names them. A figure may instead draw one
+panel per value of a setting (``FigureSpec.line_by``: Dy-Snake's TD loss, Huber
+| squared), side by side on a shared y axis, each method in the same colour and
+style in every panel. A curve may be smoothed over a window of
 points (a figure's default, or ``--smooth``); the caption names the window, and
 scores are always computed unsmoothed. The grid a figure comes from says which cells and seeds it
 should have; missing ones are listed and the figure's title says "partial".
@@ -35,7 +36,8 @@ from ..baselines.methods import METHODS
 from ..environments import get_task
 from ..experiment.config import stored_env_kwargs
 from . import stats
-from .load import Selection, curves, default_velocity, load, same_velocity, select
+from .load import Selection, curves, default_velocity, same_velocity, select
+from .scores import FINAL_FRACTION
 
 FORMATS = ("png", "pdf", "svg")
 # One colour per method in every figure (matplotlib's tab10 entries).
@@ -58,12 +60,9 @@ METHOD_STYLES = {
 }
 # A variant's curve: its method's colour and marker (hollow), with one of these line styles.
 VARIANT_LINESTYLES = ((0, (6, 2)), (0, (2, 2)), (0, (8, 2, 2, 2)))
-# A ``line_by`` figure's line styles, one per value of its setting, with their names for the caption.
-LINE_BY_STYLES = (("-", "solid"), ((0, (5, 2)), "dashed"), ((0, (1, 1.5)), "dotted"))
 MARKERS_PER_CURVE = 8
 LEGEND_INSIDE_MAX = 8  # a curve figure with more cells than this draws its legend beside the axes
 MIN_SEEDS_FOR_CI = 3  # below this a bootstrap "95% CI" is only the seeds' range, and is labelled so
-FINAL_FRACTION = 0.1  # final success: the mean over the last 10% of a run's epochs (at least its last)
 
 
 @dataclass(frozen=True)
@@ -78,8 +77,8 @@ class FigureSpec:
     algo_label: str = "ddpg"  # legend names: METHODS[m].legend(algo_label)
     smooth: int = 1  # default smoothing window, in points (1: none)
     tasks: tuple[str, ...] = ()  # a final-success figure's tasks (each at ``velocity``)
-    # (hyperparameter, its values): a curve's line style is its cell's value of that setting (LINE_BY_STYLES
-    # in this order; the first is the default, for cells that do not set it) instead of its method's own
+    # (hyperparameter, its values): one panel per value, in this order, each holding the cells at that value
+    # (the first is the default, for cells that do not set it)
     line_by: tuple[str, tuple[str, ...]] | None = None
     velocities: tuple[float, ...] = ()  # a sweep figure's (``sweep_figure``): results of ``task`` against these
 
@@ -91,12 +90,16 @@ class FigureSpec:
 
 
 _FIG3 = ("plain", "her", "dense", "dense2", "dher")
+_ARC = ("plain", "her", "dher")  # Figure 3b read as a speed: the paper's sparse baselines beside DHER
 _TD_LOSS = ("td_loss", ("huber", "squared"))  # Dy-Snake's DQN in both readings (snake.toml, herplus.toml)
 FIGURES: dict[str, FigureSpec] = {
     f.id: f
     for f in (
         FigureSpec("3a", "Figure 3a: Dy-Reaching, v = 0.011", "fig3", "dy-reaching", 0.011, _FIG3),
         FigureSpec("3b", "Figure 3b: Dy-Circling, v = 0.011", "fig3", "dy-circling", 0.011, _FIG3),
+        # Figure 3b with the goal at 0.011 m of arc per step (arc.toml: speed_unit = "arc"), as on Dy-Reaching
+        FigureSpec("3b-arc", "Figure 3b read as a speed: Dy-Circling, 0.011 m of arc per step", "arc", "dy-circling",
+                   0.011, _ARC),
         FigureSpec("3c", "Figure 3c: Dy-Pushing, v = 0.011", "fig3", "dy-pushing", 0.011, _FIG3),
         FigureSpec("4", "Figure 4: Dy-Reaching, low velocity v = 0.001", "velocity", "dy-reaching", 0.001,
                    ("plain", "her", "herplus", "dher")),
@@ -113,6 +116,8 @@ FIGURES: dict[str, FigureSpec] = {
         FigureSpec("goalview", "Goal-view hypothesis: final success, baselines live and as published",
                    "goalview", None, 0.011, ("plain", "her", "dense", "dense2", "dher"), tasks=("dy-reaching", "dy-circling",
                                                                             "dy-pushing")),
+        FigureSpec("goalview-arc", "Goal-view hypothesis, Figure 3b read as a speed: final success, baselines live "
+                   "and as published", "arc", None, 0.011, _ARC, tasks=("dy-circling",)),
         FigureSpec("overview", "Overview: final test success per method, task and velocity", "full"),
     )
 }
@@ -184,11 +189,29 @@ def figure_cells(spec: FigureSpec, grid) -> list[tuple[str, object]]:
     return [(m, v) for m in spec.methods for v in (None, *(grid.variants_of(m) if grid is not None else ()))]
 
 
+def cell_reading(method: str, variant, grid) -> str:
+    """Which of a method's cells a curve is, as its legend says it ("" where the grid runs the method once)."""
+    return variant.label if variant is not None else grid.reading(method, None) if grid is not None else ""
+
+
 def cell_legend(method: str, algo: str, variant, grid) -> str:
     """A curve's legend name: the method's, and which variant where its grid runs the method in several."""
     name = legend_name(method, algo)
-    reading = variant.label if variant is not None else grid.reading(method, None) if grid is not None else ""
+    reading = cell_reading(method, variant, grid)
     return f"{name} ({reading})" if reading else name
+
+
+def _variant_index(grid, method: str, variant, line_by) -> int:
+    """A variant's line style (-1: the method's own). In a ``line_by`` figure a variant that sets only that
+    setting is its method's own cell in another panel, and variants that differ only in it share a style."""
+    drop = line_by[0] if line_by is not None else None
+    kinds = []
+    for v in grid.variants_of(method):
+        kind = {k: x for k, x in v.hyperparameters.items() if k != drop}, dict(v.env_kwargs)
+        if kind not in kinds and any(kind):
+            kinds.append(kind)
+    kind = {k: x for k, x in variant.hyperparameters.items() if k != drop}, dict(variant.env_kwargs)
+    return kinds.index(kind) if kind in kinds else -1
 
 
 @dataclass
@@ -206,6 +229,7 @@ class MethodData:
     variant: str | None = None
     variant_index: int = -1  # which of the method's variants (its line style); -1: the method's own
     settings: dict = field(default_factory=dict)  # the variant's hyperparameters ({}: the grid's own cell)
+    reading: str = ""  # the legend's name for which of the method's cells it is (``cell_reading``)
 
     @property
     def missing(self) -> list[int]:
@@ -257,13 +281,42 @@ class FigureData:
                 lines.append(f"{m.legend}: {', '.join(parts)}")
         return lines
 
+    def common_count(self) -> tuple[int, int]:
+        """(seeds drawn, seeds expected) of most drawn curves (a tie: the more seeds); the caption's n."""
+        counts: dict[tuple[int, int], int] = {}
+        for m in self.methods:
+            if m.run_ids:
+                key = (len(m.run_ids), len(m.expected))
+                counts[key] = counts.get(key, 0) + 1
+        return max(counts, key=lambda c: (counts[c], c)) if counts else (0, 0)
+
+    def seeds_label(self, m: MethodData) -> str:
+        """A curve's own count for its legend ("n=2", "n=3 of 4"), "" where it has the caption's."""
+        n, expected = self.common_count()
+        if (len(m.run_ids), len(m.expected)) == (n, expected):
+            return ""
+        return f"n={len(m.run_ids)}" + (f" of {len(m.expected)}" if m.expected and len(m.expected) != expected else "")
+
     def summary(self) -> str:
-        """A compact line for the figure's footnote."""
-        missing = [f"{m.legend} {len(m.missing)}/{len(m.expected)}" for m in self.methods if m.missing]
+        """The footnote's line on seeds and bands, said once for every curve, and what is not drawn yet."""
+        drawn = [m for m in self.methods if m.run_ids]
+        if not drawn:
+            return ""
+        n, expected = self.common_count()
+        of = f" of {expected}" if expected and expected != n else ""
+        text = f"curves: the mean of n={n}{of} seeds each"
+        if any(self.seeds_label(m) for m in drawn):
+            text += " (the legend gives n where a curve has another count)"
+        text += f"; {band_label(n)}"
+        others = {k: band_label(k) for k in sorted({len(m.run_ids) for m in drawn}, reverse=True)}
+        others = [f"n={k}: {v.removeprefix('band: ')}" for k, v in others.items() if v != band_label(n)]
+        if others:
+            text += f" ({'; '.join(others)})"
+        parts = [text]
+        absent = [m.legend for m in self.methods if not m.run_ids]
+        if absent:
+            parts.append("no runs yet: " + ", ".join(absent))
         running = [f"{m.legend} {m.in_progress}" for m in self.methods if m.in_progress]
-        parts = []
-        if missing:
-            parts.append("seeds missing: " + ", ".join(missing))
         if running:
             parts.append("runs in progress (drawn as far as they go): " + ", ".join(running))
         return "; ".join(parts)
@@ -301,10 +354,11 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None,
         runs = selection.runs.set_index("run_id") if run_ids else None
         seeds = [int(runs.loc[r, "seed"]) for r in run_ids] if run_ids else []
         complete = [bool(runs.loc[r, "complete"]) for r in run_ids] if run_ids else []
-        index = grid.variants_of(method).index(variant) if variant is not None else -1
+        index = _variant_index(grid, method, variant, spec.line_by) if variant is not None else -1
         methods.append(MethodData(method, cell_legend(method, spec.algo_label, variant, grid), x, matrix, run_ids,
                                   seeds, complete, _expected_for(expected, task, velocity, method, name), name,
-                                  index, dict(variant.hyperparameters) if variant is not None else {}))
+                                  index, dict(variant.hyperparameters) if variant is not None else {},
+                                  cell_reading(method, variant, grid)))
     notes = list(selection.ignored)
     if selection.schedule is not None:
         failed = selection.runs[selection.runs["failed"] & ~selection.runs["complete"]]
@@ -413,50 +467,105 @@ def _smoothing_note(data: FigureData, window: int) -> str:
 
 
 def _style(m: MethodData, spec: FigureSpec) -> tuple:
-    """(linestyle, marker, marker face) of a curve: the method's own, its variant's, or (``line_by``) its
-    setting's value's, hollow where its variant sets more than that."""
+    """(linestyle, marker, marker face) of a curve: the method's own, or its variant's (hollow markers); in a
+    ``line_by`` figure a variant that sets only that setting is drawn as its method (its panel tells it)."""
     linestyle, marker = METHOD_STYLES.get(m.method, ("-", "o"))
-    if spec.line_by is not None:
-        name, values = spec.line_by
-        value = m.settings.get(name, values[0])
-        index = values.index(value) if value in values else len(values)
-        others = set(m.settings) - {name}
-        return LINE_BY_STYLES[index % len(LINE_BY_STYLES)][0], marker, "white" if others else None
-    if m.variant is None:
+    if m.variant is None or m.variant_index < 0:
         return linestyle, marker, None
     return VARIANT_LINESTYLES[m.variant_index % len(VARIANT_LINESTYLES)], marker, "white"
 
 
-def line_by_note(spec: FigureSpec) -> str:
-    """The caption's key to a ``line_by`` figure's line styles ("" for any other figure)."""
-    if spec.line_by is None:
-        return ""
-    name, values = spec.line_by
-    styles = ", ".join(f"{LINE_BY_STYLES[k % len(LINE_BY_STYLES)][1]} {name}={v}" for k, v in enumerate(values))
-    return f"line style: {styles}; colour and marker: the method (hollow: another variant of it)"
+def curve_panels(data: FigureData) -> list[tuple[str, list[MethodData]]]:
+    """(title, its curves) per panel: one untitled panel, or (``line_by``) one per value of the setting that
+    has cells, titled as the grid's legends name it ("Huber loss", "squared loss"; else "td_loss=squared")."""
+    if data.spec.line_by is None:
+        return [("", list(data.methods))]
+    name, values = data.spec.line_by
+    by_value: dict = {v: [] for v in values}
+    for m in data.methods:
+        by_value.setdefault(m.settings.get(name, values[0]), []).append(m)
+    grid = figure_grid(data.spec.grid)
+    titles = {values[0]: grid.base_label} if grid is not None and grid.base_label else {}
+    for v in grid.variants if grid is not None else ():
+        if set(v.hyperparameters) == {name} and not v.env_kwargs:  # a variant that sets only the panels' setting
+            titles.setdefault(v.hyperparameters[name], v.label)
+    return [(titles.get(v, f"{name}={v}"), cells) for v, cells in by_value.items() if cells]
+
+
+def panel_legend(m: MethodData, algo: str, panel: str) -> str:
+    """A curve's legend name in a panel, less the panel's own reading ("DHER (Algorithm 1 assembly)" under
+    "squared loss", not "DHER (Algorithm 1 assembly, squared loss)")."""
+    if not panel:
+        return m.legend
+    reading = "" if m.reading == panel else m.reading.removesuffix(f", {panel}")
+    name = legend_name(m.method, algo)
+    return f"{name} ({reading})" if reading else name
 
 
 def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None:
     window = check_smooth(data.spec.smooth if smooth is None else smooth)
     plt = _figure()
-    # many curves (Dy-Snake's 12: six cells in two losses): the legend goes beside the axes, not over the curves
-    outside = len(data.methods) > LEGEND_INSIDE_MAX
-    fig, ax = plt.subplots(figsize=(11.0 if outside else 6.4, 4.6), dpi=100)
+    panels = curve_panels(data)
+    # many curves on one axes (Figure 3's nine): the legend goes beside the axes, not over the curves
+    outside = len(panels) == 1 and len(data.methods) > LEGEND_INSIDE_MAX
+    width = 5.6 * len(panels) if len(panels) > 1 else 9.5 if outside else 6.4
+    fig, axes = plt.subplots(1, len(panels), figsize=(width, 5.2 if len(panels) > 1 else 4.6), dpi=100,
+                             sharey=True, squeeze=False)
+    axes = list(axes[0])
     title = state_title(data.spec.title, data)
-    ax.set_title(title, fontsize=11)
+    if len(panels) > 1:
+        fig.suptitle(title, fontsize=11)
+    for ax, (panel, cells) in zip(axes, panels):
+        ax.set_title(panel or title, fontsize=10 if panel else 11)
+        _draw_curves(ax, data, cells, window, panel if len(panels) > 1 else "")
+    axes[0].set_ylabel("test success rate")
+    note = _footnote([_smoothing_note(data, window), data.summary()] + data.notes)
+    lines = note.count("\n") + 1 if note else 0
+    if note:
+        fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
+    if len(panels) > 1:
+        # one legend under the panels: a method's colour and style are the same in each
+        entries = {}
+        for ax in axes:
+            entries.update({label: handle for handle, label in zip(*ax.get_legend_handles_labels())
+                            if label not in entries})
+        ncol = min(len(entries), 3) or 1
+        foot = 0.015 + 0.022 * lines
+        if entries:
+            fig.legend(list(entries.values()), list(entries), loc="lower center", bbox_to_anchor=(0.5, foot),
+                       ncol=ncol, fontsize=8, frameon=False)
+        rows = -(-len(entries) // ncol)
+        fig.subplots_adjust(left=0.06, right=0.98, top=0.87, bottom=foot + 0.04 * rows + 0.1, wspace=0.05)
+    else:
+        if not data.empty and outside:
+            axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85,
+                           borderaxespad=0.0)
+        elif not data.empty:
+            axes[0].legend(loc="best", fontsize=8, framealpha=0.85)
+        # outside: the legend's 0.36 of 9.5 inches holds Figure 3's longest label (a dense baseline as published)
+        fig.subplots_adjust(left=0.075 if outside else 0.11, right=0.64 if outside else 0.97, top=0.92,
+                            bottom=0.12 + 0.03 * lines)
+    try:
+        _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def _draw_curves(ax, data: FigureData, cells: list[MethodData], window: int, panel: str) -> None:
+    """One axes' curves: each cell's mean over seeds with its band, in its method's colour and style."""
     ax.set_xlabel(_x_label(data))
-    ax.set_ylabel("test success rate")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
     if data.empty:
         ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.45")
         ax.set_xticks([])
-    drawn = [m for m in data.methods if m.run_ids]
+    drawn = [m for m in cells if m.run_ids]
     for k, m in enumerate(drawn):
-        mean, low, high, count = band(smoothed(m.matrix, window))
-        n = len(m.run_ids)
-        seeds = f"n={n}" + (f" of {len(m.expected)}" if m.expected and len(m.expected) != n else "")
-        label = f"{m.legend} ({seeds}, {band_label(int(count.max()) if count.size else 0)})"
+        mean, low, high, _ = band(smoothed(m.matrix, window))
+        seeds = data.seeds_label(m)  # the caption gives the common count and the band
+        # in a legend shared by the panels, a count of one panel's curve says which panel
+        seeds = f"{seeds}, {panel}" if seeds and panel else seeds
+        label = panel_legend(m, data.spec.algo_label, panel) + (f" ({seeds})" if seeds else "")
         color = METHOD_COLORS.get(m.method)
         linestyle, marker, face = _style(m, data.spec)
         # markers at staggered points (each method its own offset), so curves on top of each other all show
@@ -469,21 +578,6 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
         from matplotlib.ticker import MaxNLocator
 
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    if not data.empty and outside:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85, borderaxespad=0.0)
-    elif not data.empty:
-        ax.legend(loc="best", fontsize=8, framealpha=0.85)
-    note = _footnote([_smoothing_note(data, window), line_by_note(data.spec), data.summary()] + data.notes)
-    lines = note.count("\n") + 1 if note else 0
-    if note:
-        fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
-    # outside: the legend's 0.42 of 11 inches holds Figure 3's longest label (a dense baseline as published)
-    fig.subplots_adjust(left=0.065 if outside else 0.11, right=0.58 if outside else 0.97, top=0.92,
-                        bottom=0.12 + 0.03 * lines)
-    try:
-        _save(fig, path)
-    finally:
-        plt.close(fig)
 
 
 @dataclass
@@ -701,71 +795,3 @@ def plot_final(data: FinalData, path: Path) -> None:
         _save(fig, path)
     finally:
         plt.close(fig)
-
-
-@dataclass
-class FigureResult:
-    id: str
-    path: Path
-    partial: bool
-    empty: bool
-    missing: list[str]
-    notes: list[str]
-    smoke: bool = False
-
-    @property
-    def state(self) -> str:
-        """"no data", "smoke", "partial", both, or "" (complete): ``figure_state``."""
-        return figure_state(self)
-
-
-def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str | Path, fmt: str = "png",
-                smooth: int | None = None) -> FigureResult:
-    """Draw one figure (an id of FIGURES, or a spec of its own) from a loaded frame into
-    ``out_dir/fig<id>.<fmt>`` (``smooth``: the curves' window in points; None: the figure's default)."""
-    spec = figure_id if isinstance(figure_id, FigureSpec) else get_figure(figure_id)
-    fmt = check_format(fmt)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"fig{spec.id}.{fmt}"
-    if spec.kind == "sweep":
-        from .sweep_figure import plot_sweep, sweep_data
-
-        sweep = sweep_data(frame, spec)
-        plot_sweep(sweep, path)
-        return FigureResult(spec.id, path, sweep.partial, sweep.empty, sweep.missing_lines(), sweep.notes(),
-                            sweep.smoke)
-    if spec.kind == "final":
-        final = final_data(frame, spec)
-        plot_final(final, path)
-        return FigureResult(spec.id, path, final.partial, final.empty, final.missing_lines(), final.notes(),
-                            final.smoke)
-    if spec.kind == "overview":
-        data = overview_data(frame, spec.grid)
-        plot_overview(data, path)
-        missing = []
-        for i, method in enumerate(data.methods):
-            short = data.counts[i] < data.expected[i]
-            if short.any():
-                missing.append(f"{_row_label(method)}: {int(short.sum())} of {int((data.expected[i] > 0).sum())} "
-                               f"cells short of complete seeds ({int((data.expected[i] - data.counts[i])[short].sum())}"
-                               f" of {int(data.expected[i].sum())} runs not complete)")
-        return FigureResult(spec.id, path, data.partial, data.empty, missing, data.notes, data.smoke)
-    data = figure_data(frame, spec)
-    plot_curves(data, path, smooth)
-    return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes, data.smoke)
-
-
-def make_figures(results_dir: str | Path, figure_ids=None, fmt: str = "png", frame: pd.DataFrame | None = None,
-                 smooth: int | None = None) -> list[FigureResult]:
-    """Draw figures (default: all) from ``<results>/runs`` into ``<results>/figures``."""
-    ids = list(figure_ids) if figure_ids else list(FIGURES)
-    for figure_id in ids:
-        if not isinstance(figure_id, FigureSpec):
-            get_figure(figure_id)  # fail on a bad id before drawing anything
-    check_format(fmt)
-    if smooth is not None:
-        check_smooth(smooth)
-    frame = load(results_dir) if frame is None else frame
-    out_dir = Path(results_dir) / "figures"
-    return [plot_figure(frame, figure_id, out_dir, fmt, smooth) for figure_id in ids]

@@ -231,10 +231,8 @@ def without_task(key: str) -> str:
 def _describe_settings(key: str) -> str:
     d = json.loads(key)
     text = f"{d.get('algo')}, {d.get('epochs')} epochs x {d.get('episodes_per_epoch')} episodes"
-    for name in ("hyperparameters", "env_kwargs"):
-        if d.get(name):
-            text += f", {name} {d[name]}"
-    return text
+    overrides = [f"{name} {d[name]}" for name in ("hyperparameters", "env_kwargs") if d.get(name)]
+    return ", ".join([text, *overrides]) if overrides else f"{text}, no overrides (every default)"
 
 
 def select(frame: pd.DataFrame, task: str, velocity: float | None, methods, variants: dict | None = None,

@@ -21,9 +21,10 @@ import pandas as pd
 
 from ..environments import get_task
 from . import stats
-from .figures import (FIGURES, FINAL_FRACTION, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec,
+from .figures import (FIGURES, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec,
                       MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval, smoke_alike,
                       state_title)
+from .scores import FINAL_FRACTION, run_score
 
 # (metric, the panel's axis label)
 SWEEP_METRICS = (("final", "final test success"), ("auc", "AUC (mean test success over training)"))
@@ -73,8 +74,6 @@ def sweep_data(frame: pd.DataFrame, spec: FigureSpec) -> SweepData:
 
 def scores(m: MethodData, metric: str) -> np.ndarray:
     """Per complete run of a cell: its final success or its AUC, scored as the report scores them."""
-    from .report import run_score
-
     return np.array([run_score(m.x, curve, metric) for curve in m.complete_curves()])
 
 
