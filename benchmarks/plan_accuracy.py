@@ -1,7 +1,7 @@
 """How close `dherbench run GRID --dry-run` comes to what runs then cost, in CPU time.
 
 For every complete stored run that recorded its CPU time on every epoch, the
-plan's estimate is compared with the CPU seconds the run took. The issue's
+plan's estimate is compared with the CPU seconds the run took. The
 target: within 25%. Each run is planned as `--dry-run` on its own CPU type
 (``provenance.cpu.model``) would plan it. Two ways to make the plan:
 

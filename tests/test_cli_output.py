@@ -16,8 +16,8 @@ from dherbench.experiment.train import stored_config
 from dherbench.environments import TASKS
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
-COMMANDS = ("envs", "algos", "train", "run", "sweep", "status", "plot", "report", "render")
-RESULTS_COMMANDS = ("train", "run", "sweep", "status", "plot", "report", "render")
+COMMANDS = ("envs", "algos", "train", "run", "sweep", "status", "plot", "report", "render", "verify")
+RESULTS_COMMANDS = ("train", "run", "sweep", "status", "plot", "report", "render", "verify")
 
 
 def _invoke(*args, **kwargs):
@@ -26,9 +26,14 @@ def _invoke(*args, **kwargs):
 
 @pytest.fixture()
 def results(tmp_path):
-    """A results folder with two committed (finished) runs copied in: their committed files only, so a model or
-    checkpoint that training left in this checkout does not change what the tests see."""
-    for run in sorted(p for p in COMMITTED.iterdir() if (p / store.METRICS).exists())[:2]:
+    """A results folder with two committed (finished) runs copied in, both at their method's and task's defaults
+    (no variant): their committed files only, so a model or checkpoint that training left in this checkout does
+    not change what the tests see."""
+    def plain(folder):
+        config = json.loads((folder / store.CONFIG).read_text())
+        return not config["hyperparameters"] and not config["env_kwargs"]
+
+    for run in [p for p in sorted(COMMITTED.iterdir()) if (p / store.METRICS).exists() and plain(p)][:2]:
         (tmp_path / "runs" / run.name).mkdir(parents=True)
         for name in (store.CONFIG, store.METRICS):
             shutil.copy2(run / name, tmp_path / "runs" / run.name / name)
@@ -125,6 +130,71 @@ def test_runs_of_one_task_method_velocity_and_seed_are_told_apart_as_they_finish
 def test_status_without_variants_has_no_variant_column(results):
     header = _invoke("status", "--results", str(results)).output.splitlines()[1]
     assert header.split() == ["run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU", "time"]
+
+
+def _committed(task, method, seed, hyperparameters=None, env_kwargs=None):
+    """The folder of the committed finished run of that cell made with exactly these overrides."""
+    for folder in sorted(COMMITTED.iterdir()):
+        config = json.loads((folder / store.CONFIG).read_text())
+        if ((config["task"], config["method"], config["seed"], config["velocity"]) == (task, method, seed, 0.011)
+                and config["hyperparameters"] == (hyperparameters or {}) and config["env_kwargs"] == (env_kwargs or {})
+                and config["epochs"] == 50 and (folder / store.METRICS).exists()):
+            return folder
+    raise LookupError((task, method, seed, hyperparameters, env_kwargs))
+
+
+def _copy_run(folder, results, env_kwargs=None):
+    """A committed run copied into ``results``; ``env_kwargs``: as if made with those task parameters too (its
+    effective configuration, and so its id, changed to match)."""
+    from dherbench.experiment.config import config_hash
+
+    config = json.loads((folder / store.CONFIG).read_text())
+    if env_kwargs:
+        config["env_kwargs"] = {**config["env_kwargs"], **env_kwargs}
+        config["effective"]["task"]["parameters"].update(env_kwargs)
+        config["run_id"] = config_hash(config["effective"])
+    target = results / "runs" / config["run_id"]
+    target.mkdir(parents=True)
+    (target / store.CONFIG).write_text(json.dumps(config))
+    shutil.copy2(folder / store.METRICS, target / store.METRICS)
+    return config["run_id"]
+
+
+def test_status_without_a_grid_names_each_runs_variant_and_orders_by_cell_variant_and_seed(tmp_path):
+    """Live and as-published DDPG, or the angle and arc speed units, are different rows of one cell."""
+    live = _committed("dy-circling", "plain", 0)
+    ids = {"reaching": _copy_run(_committed("dy-reaching", "dher", 1), tmp_path),
+           "her": _copy_run(_committed("dy-circling", "her", 0), tmp_path),
+           "arc": _copy_run(live, tmp_path, {"speed_unit": "arc"}),
+           "published": _copy_run(_committed("dy-circling", "plain", 0, {"goal_view": "initial"}), tmp_path),
+           "seed 1": _copy_run(_committed("dy-circling", "plain", 1), tmp_path),
+           "live": _copy_run(live, tmp_path)}
+    rows = json.loads(_invoke("status", "--results", str(tmp_path), "--json").output)["runs"]
+    # the registries' task and method order, then velocity, the method's own cell first, then seed
+    assert [r["run_id"] for r in rows] == [ids[k] for k in ("reaching", "live", "seed 1", "published", "arc", "her")]
+    result = _invoke("status", "--results", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[1].split()[:4] == ["run_id", "task", "method", "variant"]
+    header = result.output.splitlines()[1]
+    column = slice(header.index("variant"), header.index("velocity"))
+    variant = {line.split()[0]: line[column].strip() for line in result.output.splitlines()[2:]
+               if line.split() and line.split()[0] in ids.values()}
+    assert variant[ids["published"]] == "goal_view=initial" and variant[ids["arc"]] == "speed_unit=arc"
+    assert variant[ids["live"]] == variant[ids["her"]] == ""
+    assert {r["run_id"]: r["settings"] for r in rows}[ids["arc"]] == "speed_unit=arc"
+
+
+def test_status_of_a_grid_names_the_task_parameters_every_cell_runs_with(tmp_path):
+    """arc.toml's Dy-Circling runs (speed_unit=arc) read apart from fig3's (the default angle unit)."""
+    args = ("--smoke", "--results", str(tmp_path), "--json")
+    arc = json.loads(_invoke("status", "arc", *args).output)["runs"]
+    fig3 = json.loads(_invoke("status", "fig3", *args).output)["runs"]
+    assert arc and {r["settings"] for r in arc} == {"speed_unit=arc"}
+    assert {r["settings"] for r in fig3 if r["task"] == "dy-circling"} == {""}
+    lines = _invoke("status", "arc", "--smoke", "--results", str(tmp_path)).output.splitlines()
+    published = {r["run_id"] for r in arc if r["variant"] == "published"}
+    assert published and all("published, speed_unit=arc" in line for line in lines if line.split()[0] in published)
+    assert all(" speed_unit=arc " in line for line in lines if line.split()[0] in {r["run_id"] for r in arc})
 
 
 @pytest.mark.parametrize("method, dher_columns", [("plain", False), ("her", False), ("dher", True)])

@@ -218,6 +218,16 @@ class StoredRun:
     epochs: int
     episodes_per_epoch: int
     test_episodes: int
+    # the overrides its request kept (those that differ from a default), as RunConfig holds them: what tells
+    # two runs of one task, method, velocity and seed apart (``status`` names them)
+    hyperparameters: tuple = ()
+    env_kwargs: tuple = ()
+
+    def __post_init__(self):
+        for name in ("hyperparameters", "env_kwargs"):  # a dict or JSON's [[name, value], ...] as sorted pairs
+            value = getattr(self, name)
+            pairs = value.items() if isinstance(value, dict) else (tuple(p) for p in value)
+            object.__setattr__(self, name, tuple(sorted(pairs)))
 
     @classmethod
     def from_stored(cls, saved: dict, folder_name: str) -> StoredRun:
@@ -225,9 +235,11 @@ class StoredRun:
         types = {"task": str, "method": str, "seed": int, "velocity": numbers.Real, "algo": str, "epochs": int,
                  "episodes_per_epoch": int, "test_episodes": int}
         bad = [k for k, t in types.items() if isinstance(saved.get(k), bool) or not isinstance(saved.get(k), t)]
+        bad += [k for k in ("hyperparameters", "env_kwargs") if not isinstance(saved.get(k, {}), dict)]
         if bad:
             raise ValueError(f"config.json lacks or mistypes {', '.join(bad)}")
-        return cls(run_id=str(saved.get("run_id", folder_name)), **{k: saved[k] for k in types})
+        return cls(run_id=str(saved.get("run_id", folder_name)), **{k: saved[k] for k in types},
+                   hyperparameters=saved.get("hyperparameters", {}), env_kwargs=saved.get("env_kwargs", {}))
 
 
 # Settings added with a default that computes exactly what the code computed before they existed

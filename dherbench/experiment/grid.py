@@ -28,7 +28,7 @@ from pathlib import Path
 from ..baselines.methods import get_algo, get_method
 from ..environments import get_task
 from ..environments.rewards import check_positive
-from .config import RunConfig
+from .config import RunConfig, stored_env_kwargs
 
 # the paper's grids ship as package data, so an installed dherbench finds them from any directory
 SWEEPS_DIR = files("dherbench") / "sweeps"
@@ -94,6 +94,12 @@ class Grid:
         if variant is not None:
             return next(v.label for v in self.variants if v.name == variant)
         return self.base_label if self.variants_of(method) else ""
+
+    def shared_overrides(self, task: str) -> tuple[dict, dict]:
+        """(hyperparameters, env_kwargs) that every cell of ``task`` runs with on top of its variant's own: the
+        grid's, its task parameters only where they apply to the task, as its runs store them (defaults dropped)."""
+        applies = get_task(task).grid_env_kwargs
+        return dict(self.hyperparameters), stored_env_kwargs(task, self.env_kwargs) if applies else {}
 
 
 def available_grids() -> list[str]:

@@ -1,6 +1,7 @@
 """Every run stored under a results folder, read so that no bad folder stops the rest.
 
-``status`` without a grid lists what is stored. A folder whose config.json is
+``status`` without a grid lists what is stored, each run with the overrides it
+was made with (its variant). A folder whose config.json is
 missing, empty, not JSON, of the wrong shape, or describing another run is
 named with its reason and skipped; the other runs are read as usual. Nothing
 is written (``status`` works on read-only storage).
@@ -11,6 +12,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..baselines.methods import METHODS
+from ..environments import TASKS
 from . import store
 from .config import RunConfig, StoredRun, config_hash
 from .runner import RunState, run_state
@@ -37,6 +40,31 @@ def stored_runs(out: str | Path) -> tuple[list[StoredRun], list[str]]:
         except Exception as error:  # foreign data: name it and go on
             problems.append(f"{folder}: {_reason(error)}")
     return configs, problems
+
+
+def settings_text(hyperparameters: dict, env_kwargs: dict) -> str:
+    """Overrides compactly, hyperparameters then task parameters, e.g. "goal_view=initial, speed_unit=arc" ("":
+    none): how ``status`` tells apart runs that share task, method, velocity and seed."""
+    return ", ".join(f"{k}={_value_text(v)}" for part in (hyperparameters, env_kwargs) for k, v in sorted(part.items()))
+
+
+def _value_text(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value_text(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_value_text(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def listing_order(run: RunConfig | StoredRun, variant: str) -> tuple:
+    """A stored run's place in ``status``: by task and method (the registries' order, unknown names last),
+    velocity, variant (the method's own cell first) and seed; the id breaks ties."""
+    def rank(names, name):
+        return (list(names).index(name), "") if name in names else (len(names), name)
+
+    return (rank(TASKS, run.task), rank(METHODS, run.method), float(run.velocity), variant, run.seed, run.run_id)
 
 
 def _read_config(folder: Path, path: Path) -> StoredRun:

@@ -78,7 +78,8 @@ def _request_key(request: RunConfig) -> str:
 def _stored(config: RunConfig) -> StoredRun:
     return StoredRun(run_id=config.run_id, task=config.task, method=config.method, seed=config.seed,
                      velocity=config.velocity, algo=config.algo, epochs=config.epochs,
-                     episodes_per_epoch=config.episodes_per_epoch, test_episodes=config.test_episodes)
+                     episodes_per_epoch=config.episodes_per_epoch, test_episodes=config.test_episodes,
+                     hyperparameters=config.hyperparameters, env_kwargs=config.env_kwargs)
 
 
 def _read(path: Path) -> dict:
