@@ -18,6 +18,7 @@ from .baselines.methods import ALGOS, METHODS
 from .environments import TASKS
 from .experiment.grid import available_grids
 from .experiment.interrupt import sigterm_as_interrupt
+from .experiment.verify import DEFAULT_EPOCHS as VERIFY_EPOCHS
 from .textout import keep_words_whole_in_help, pack, to_json
 
 # Plain click help (no rich panels): at 80 columns and in a pipe it wraps instead of cutting option names.
@@ -145,6 +146,9 @@ def train(
     env: list[str] = typer.Option(None, "--env", help="task parameter NAME=VALUE (repeatable)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
     force: bool = typer.Option(False, help="retrain even if this run is already finished"),
+    stop_after: int = typer.Option(None, "--stop-after", help="train only the run's first N epochs, on the "
+                                   "schedule of all its --epochs (DQN's epsilon spans them all): the full run's "
+                                   "first N bit for bit; the same command without it resumes the run"),
 ) -> None:
     """Train one run (resuming it if it was interrupted); writes <results>/runs/<run_id>/."""
     from .experiment.config import RunConfig
@@ -161,10 +165,13 @@ def train(
             episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
             hyperparameters=_parse_overrides(hp, "hyperparameter"), env_kwargs=_parse_overrides(env, "task"),
         ).resolved()
+        if stop_after is not None and stop_after < 1:
+            raise ValueError(f"--stop-after must be an integer >= 1, got {stop_after}")
         check_writable(out)
         check_buildable([config])
     except ValueError as error:
         _fail(str(error))
+    last = config.epochs if stop_after is None else min(stop_after, config.epochs)
     console.print(f"run {config.run_id}: {config.task} / {config.method} ({config.algo}), velocity "
                   f"{config.velocity}, seed {config.seed}, {config.epochs} epochs -> {out}/runs/{config.run_id}")
     if safe_state(config, out).state == "partial" and not force:
@@ -178,7 +185,7 @@ def train(
 
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
                   TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
-        job = bar.add_task("training", total=config.epochs)
+        job = bar.add_task("training", total=last)
 
         def report(row: dict) -> None:
             bar.console.print(_epoch_line(row, config.method), markup=False, highlight=False)
@@ -186,12 +193,16 @@ def train(
 
         try:
             with sigterm_as_interrupt():
-                result = run_one(config.to_dict(), str(out), force=force, on_epoch=report)
+                stopping = {"stop_after": stop_after} if stop_after is not None else {}
+                result = run_one(config.to_dict(), str(out), force=force, on_epoch=report, **stopping)
         except KeyboardInterrupt as interrupt:
             bar.stop()
             _say_train_interrupted(config, out, getattr(interrupt, "exit_code", 130))
     if result["status"] == "skipped":
         console.print("already finished; nothing to do (--force retrains it)")
+    elif result["status"] == "done" and last < config.epochs:
+        console.print(f"stopped after epoch {last - 1} as asked: run {config.run_id} is resumable; the same command "
+                      "without --stop-after trains the rest")
     elif result["status"] != "done":
         console.print(f"[red]{result['status']}[/red]: {result['error']} "
                       f"(traceback in {out}/runs/{config.run_id}/failed.json)" if result["error"] else result["status"])
@@ -483,7 +494,7 @@ def sweep(
         _fail(str(error))
     _execute(grid, smoke, cells, skipped, results, jobs, launcher, dry_run, force, address)
     if not dry_run:
-        from .analysis.figures import make_figures
+        from .analysis.drawing import make_figures
         from .analysis.sweep_figure import sweep_figure_spec
 
         try:
@@ -503,17 +514,25 @@ def status(
 ) -> None:
     """Per run: done / running / partial / failed / missing / corrupt, epochs and CPU time.
 
+    A run's variant names what it sets apart from its method's and task's defaults (goal_view=initial,
+    td_loss=squared, speed_unit=arc); with a grid, the grid's variant and the settings the grid gives every
+    cell. Without a grid the runs come by task, method, velocity, variant and seed.
+
     Reads only: works on read-only storage; an unreadable run folder is named and skipped. A grid's run ids
     are resolved once (which loads torch) and then read from a record in the user's cache folder.
     """
-    from .experiment.inventory import stored_runs
+    from .experiment.inventory import listing_order, settings_text, stored_runs
     from .experiment.plan import plan
 
     out = _results(results, smoke)
     problems: list[str] = []
     if grid is None:
         runs, problems = stored_runs(out)
+        # a run's variant: the overrides it was made with (goal_view=initial, td_loss=squared, speed_unit=arc)
+        settings = {r.run_id: settings_text(dict(r.hyperparameters), dict(r.env_kwargs)) for r in runs}
+        runs.sort(key=lambda r: listing_order(r, settings[r.run_id]))
         name, variants, readings = str(out), [None] * len(runs), [""] * len(runs)
+        shown = [settings[r.run_id] for r in runs]
     else:
         spec, cells, _ = _grid_cells(grid, seeds, epochs, smoke)
         runs = [run for _, run in cells]
@@ -521,12 +540,16 @@ def status(
         # which of a method's cells a run is: its variant (None: the grid's own cell), as the legend says it
         variants = [cell.variant for cell, _ in cells]
         readings = [spec.reading(cell.method, cell.variant) for cell, _ in cells]
+        # and what the grid sets for every cell (arc.toml's speed_unit=arc), so it reads apart from other grids'
+        settings = {task: settings_text(*spec.shared_overrides(task)) for task in spec.tasks}
+        shown = [", ".join(p for p in (variant, settings[r.task]) if p) for r, variant in zip(runs, variants)]
     states, counts, left = plan(runs, out)
     spent = sum(s.cpu_s for s in states)
     if as_json:
         typer.echo(to_json({
             "results": str(out), "grid": None if grid is None else name,
             "runs": [{"run_id": s.run_id, "task": c.task, "method": c.method, "variant": variant, "reading": reading,
+                      "settings": settings[c.run_id if grid is None else c.task],
                       "algo": c.algo, "velocity": c.velocity, "seed": c.seed, "state": s.state,
                       "epochs_done": s.epochs_done, "epochs": s.epochs, "cpu_s": s.cpu_s, "detail": s.detail}
                      for c, s, variant, reading in zip(runs, states, variants, readings)],
@@ -535,16 +558,17 @@ def status(
         return
     console.print(f"{name}: {len(runs)} runs", markup=False, highlight=False)
     table = Table(box=None, pad_edge=False)
-    has_variants = any(variants)  # a grid with [variants.NAME]: its name tells a method's cells apart
+    has_variants = any(shown)  # a grid's [variants.NAME] or any override: it tells a method's cells apart
     columns = ("run_id", "task", "method", *(("variant",) if has_variants else ()), "velocity", "seed", "state",
                "epochs", "CPU time")
     for column in columns:
-        table.add_column(column, no_wrap=True, justify="right" if column in ("velocity", "seed", "epochs",
-                                                                              "CPU time") else "left")
+        # a long variant wraps in a narrow terminal rather than lose its end to an ellipsis
+        table.add_column(column, no_wrap=column != "variant", justify="right" if column in (
+            "velocity", "seed", "epochs", "CPU time") else "left")
     colours = {"done": "green", "running": "cyan", "partial": "yellow", "failed": "red", "corrupt": "red"}
-    for config, s, variant in zip(runs, states, variants):
+    for config, s, variant in zip(runs, states, shown):
         colour = colours.get(s.state, "default")
-        table.add_row(s.run_id, config.task, config.method, *((variant or "",) if has_variants else ()),
+        table.add_row(s.run_id, config.task, config.method, *((variant,) if has_variants else ()),
                       f"{config.velocity:g}", str(config.seed), f"[{colour}]{s.state}[/{colour}]",
                       f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
     # a terminal gets its own width; a pipe or a log the table's whole width, never an ellipsis
@@ -583,6 +607,94 @@ def migrate(
         raise typer.Exit(1)
 
 
+@app.command(short_help="retrain stored runs' first epochs, compare metrics")
+def verify(
+    runs: list[str] = typer.Argument(..., metavar="RUN_ID|GRID", help="run ids (or unique prefixes), or one "
+                                     f"grid: a shipped grid ({', '.join(available_grids())}) or a .toml path"),
+    epochs: int = typer.Option(VERIFY_EPOCHS, "--epochs", help="epochs to train again and compare, from the first"),
+    sample: int = typer.Option(None, "--sample", help="with a grid: check K of its stored runs, those made on "
+                               "this machine's CPU type first (default: all)"),
+    any_cpu: bool = typer.Option(False, "--any-cpu", help="check runs made on another or no recorded CPU type "
+                                 "too; their differences are reported, not failed"),
+    results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder (only read)"),
+) -> None:
+    """Train stored runs' first epochs again from their recipes and compare the metrics, column by column
+    (timing aside), with the stored ones.
+
+    Each run is the full run stopped after --epochs: its schedule (DQN's epsilon) stays the full run's. It costs
+    the retraining: seconds per Dy-Snake epoch, about a minute of CPU per Fetch epoch, per run. Training goes to
+    a temporary folder, removed afterwards; nothing stored is written. Bits hold per CPU type: runs made on
+    another are skipped unless --any-cpu. Exit status: 0 all identical, 1 some differ, 2 bad input.
+    """
+    from .experiment import provenance, verify as checks
+
+    grid = runs[0] if len(runs) == 1 and (runs[0] in available_grids() or runs[0].endswith(".toml")) else None
+    if epochs < 1:
+        _fail(f"--epochs must be an integer >= 1, got {epochs}")
+    if sample is not None and (grid is None or sample < 1):
+        _fail(f"--sample must be an integer >= 1, got {sample}" if grid is not None else
+              "--sample picks runs of a grid: give one grid name or .toml path, or leave --sample out")
+    here, skipped = provenance.cpu(), []
+    try:
+        if grid is None:
+            targets = checks.named_runs(results, runs, here)
+        else:
+            spec, cells, _ = _grid_runs(grid, None, None, False)
+            targets, skipped = checks.grid_runs(results, [run.run_id for _, run in cells], here)
+            if not targets:
+                raise ValueError(f"grid {spec.name} has no stored runs under {results / store.RUNS}; "
+                                 f"`dherbench run {grid}` trains them (or give the right --results)")
+            if sample is not None:
+                targets = checks.sample(targets, sample)
+        for target in targets:
+            checks.request(target)  # up front: today's code trains each again under its id
+    except ValueError as error:
+        _fail(str(error))
+
+    def say(line: str) -> None:
+        console.print(line, markup=False, highlight=False)
+
+    for line in skipped + [line for t in targets for line in t.notes(any_cpu)]:
+        say(line)
+    checked = [t for t in targets if any_cpu or t.expected_identical]
+    if not checked:
+        _fail(f"no run made on this machine's CPU type ({checks.cpu_text(here)}) to check; --any-cpu checks the "
+              "others anyway (their differences do not fail)")
+    say(f"verify: {len(checked)} run(s), the first {epochs} epoch(s) of each trained again in a temporary folder "
+        f"(about {_hours(checks.cpu_seconds(checked, epochs, results))}); nothing stored is written")
+    verdicts = []
+    try:
+        with sigterm_as_interrupt():
+            for k, t in enumerate(checked, 1):
+                head, n = f"[{k}/{len(checked)}] {t.run_id} {t.describe()}", min(epochs, t.epochs_stored)
+                if console.is_terminal:
+                    with console.status(f"{head}: retraining {n} epoch(s)") as spinner:
+                        verdicts.append(checks.verify(t, epochs, on_epoch=lambda row: spinner.update(
+                            f"{head}: epoch {row['epoch'] + 1}/{n} trained")))
+                    say(f"{head}: {verdicts[-1].result()}")  # the spinner leaves no line behind
+                else:
+                    say(f"{head}: retraining {n} epoch(s)")
+                    verdicts.append(checks.verify(t, epochs))
+    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM: the temporary folder goes with it
+        typer.echo("interrupted: nothing stored was written", err=True)
+        raise typer.Exit(getattr(interrupt, "exit_code", 130))
+    table = Table(box=None, pad_edge=False)
+    for column in checks.ROW_COLUMNS:
+        table.add_column(column, no_wrap=True, justify="right" if column in ("seed", "epochs") else "left")
+    for v in verdicts:
+        colour = "green" if v.identical else "red" if v.failed else "yellow"
+        *cells, result = v.row()
+        table.add_row(*cells, f"[{colour}]{result}[/{colour}]")
+    # as `status`: a terminal gets its own width; a pipe or a log the table's whole width
+    natural = console.measure(table, options=console.options.update_width(10_000)).maximum
+    (console if console.is_terminal else Console(width=natural)).print(table)
+    for line in [line for v in verdicts for line in v.lines()] + [checks.summary(verdicts, epochs,
+                                                                                   len(targets) - len(checked))]:
+        say(line)
+    if any(v.failed for v in verdicts):
+        raise typer.Exit(1)
+
+
 # --- analysis commands: plot, report, render (dherbench.analysis) -------------------------------------------
 
 
@@ -613,7 +725,8 @@ def plot(
                                "default: the figure's, 5 on Dy-Snake, 1 elsewhere); the caption names it"),
 ) -> None:
     """Draw the paper's figures from stored metrics into <results>/figures/fig<id>.<format>."""
-    from .analysis.figures import check_format, check_smooth, get_figure, make_figures
+    from .analysis.drawing import make_figures
+    from .analysis.figures import check_format, check_smooth, get_figure
 
     try:
         for figure_id in figures or []:
@@ -643,13 +756,26 @@ def _print_figures(drawn) -> None:
 
 
 @app.command(short_help="REPORT.md: score tables and claim verdicts")
-def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder")) -> None:
-    """Write <results>/REPORT.md: per figure a score table, and a verdict on each of the paper's claims."""
+def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
+           readme: Path | None = typer.Option(None, "--readme", help="also rewrite this README's results block "
+                                              "(between its two `<!-- results: ... -->` lines) from the same runs")
+           ) -> None:
+    """Write <results>/REPORT.md: per figure a score table, and a verdict on each of the paper's claims.
+
+    With --readme, the README's results summary (each claim's verdicts, the "why" sections' answers, the
+    figures) is generated from the same evaluation, so README and REPORT.md never disagree.
+    """
     from .analysis.report import READINGS, write_report
+    from .analysis.summary import check_readme, readme_summary, write_readme
 
     _require_runs(results)
     try:
+        if readme is not None:
+            check_readme(readme)  # before anything is written
         written = write_report(results)
+        if readme is not None:
+            relative = os.path.relpath(results.resolve(), readme.resolve().parent).replace(os.sep, "/")
+            write_readme(readme, readme_summary(written.claims, written.sections, written.complete_runs, relative))
     except ValueError as error:
         _fail(str(error))
     except OSError as error:
@@ -659,6 +785,8 @@ def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="resu
                              if claim.reading_headline(name) != "-")
         console.print(f"claim {claim.claim.number}: {verdicts}", markup=False, highlight=False)
     console.print(f"report: {written.path}", markup=False, highlight=False)
+    if readme is not None:
+        console.print(f"results summary: {readme}", markup=False, highlight=False)
 
 
 @app.command(short_help="a GIF of a finished run's policy")

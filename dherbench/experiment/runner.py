@@ -65,11 +65,12 @@ def run_state(config: RunConfig | StoredRun, out: str | Path) -> RunState:
     return RunState(config.run_id, state, rows, config.epochs, cpu, detail)
 
 
-def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None) -> dict:
+def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None, stop_after: int | None = None) -> dict:
     """Train one run to completion if it needs it. Returns {run_id, status, seconds, error}.
 
     Takes a plain dict (it crosses process, Ray and Slurm boundaries). A corrupt
-    metrics file is reported and left in place unless ``force``.
+    metrics file is reported and left in place unless ``force``. ``stop_after``:
+    only its first N epochs, on the full run's schedule (``train.train``).
     """
     from .train import train  # imported here: a launcher process pays for torch only when it trains
 
@@ -92,7 +93,7 @@ def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None) -> 
                 (folder / name).unlink(missing_ok=True)
         (folder / FAILED).unlink(missing_ok=True)
         try:
-            train(config, out=out, on_epoch=on_epoch)
+            train(config, out=out, on_epoch=on_epoch, stop_after=stop_after)
         except Exception as error:  # recorded, not raised: the grid goes on
             store.write_json(folder / FAILED, {"run_id": config.run_id, "error": f"{type(error).__name__}: {error}",
                                                "traceback": traceback.format_exc()})

@@ -239,14 +239,22 @@ def train_epoch(run: Run, epoch: int) -> dict:
 
 
 def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[dict], None] | None = None,
-          resume: bool = True) -> list[dict]:
+          resume: bool = True, stop_after: int | None = None) -> list[dict]:
     """Train one run to the end, resuming from its checkpoint if one exists.
 
     After every epoch: the checkpoint, then metrics.parquet (both atomic; the
     checkpoint holds the rows too, so a kill between the two loses nothing).
     A finished run keeps only its final policy (model.zip, normalizer.pkl).
+
+    ``stop_after`` N trains only the run's first N epochs: the run is the one
+    ``config`` plans (same id, same effective configuration, so whatever reads
+    the planned length, DQN's epsilon schedule over ``planned_total_steps``,
+    reads all ``config.epochs``), and those epochs are its first N bit for bit.
+    Cutting ``epochs`` instead would be another run, on another schedule. The
+    run is left as an interrupted one is: resumable (checkpoint kept, no policy).
     """
     config = config.resolved()
+    last = config.epochs if stop_after is None else min(config.epochs, _check_stop_after(stop_after))
     folder = store.run_dir(out, config.run_id)
     run = build_run(config)
     store.write_json(folder / store.CONFIG, stored_config(config, run.effective))
@@ -256,7 +264,7 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
         checkpoint.restore(run, state)
         rows, first = list(state["rows"]), state["epoch"] + 1
         store.write_metrics(folder / store.METRICS, rows)
-    for epoch in range(first, config.epochs):
+    for epoch in range(first, last):
         cpu_start = time.process_time()
         begin_epoch(run, epoch)
         rows.append(train_epoch(run, epoch))
@@ -268,8 +276,15 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
         store.write_metrics(folder / store.METRICS, rows)
         if on_epoch is not None:
             on_epoch(rows[-1])
-    finish(run, folder)
+    if last == config.epochs:
+        finish(run, folder)
     return rows
+
+
+def _check_stop_after(stop_after) -> int:
+    if isinstance(stop_after, bool) or not isinstance(stop_after, int) or stop_after < 1:
+        raise ValueError(f"stop_after must be an integer >= 1, got {stop_after!r}")
+    return stop_after
 
 
 def finish(run: Run, folder: Path) -> None:
