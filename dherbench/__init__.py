@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-__version__ = "0.3.0"  # the one place the version is written; pyproject.toml reads it (set first: any
+__version__ = "0.4.0"  # the one place the version is written; pyproject.toml reads it (set first: any
 # module may import it, during the package's own import too)
 
 from . import environments  # noqa: E402  (registers the tasks)

@@ -49,7 +49,7 @@ def test_only_dy_snake_runs_record_protocol_2():
 
 
 def test_committed_fetch_runs_keep_their_ids_and_no_protocol_1_snake_run_is_left_in_the_reference_set():
-    """Issue 19 changed what Dy-Snake's epochs compute only: today's code gives every committed Fetch run
+    """The epoch-end fix (0.3.0) changed what Dy-Snake's epochs compute only: today's code gives every committed Fetch run
     the id it is stored under; the Dy-Snake runs of protocol 1 moved to benchmarks/results/."""
     root = Path(__file__).resolve().parents[1] / "results"
     folders = store.run_folders(root)
