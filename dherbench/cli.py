@@ -274,6 +274,20 @@ def _expanded(grid_name: str, expansion, seeds: int | None, epochs: int | None, 
     return grid, found, skipped
 
 
+def _print_plan(runs, states, force: bool, out: Path, readings: dict[str, str]) -> None:
+    """--dry-run: each run not yet done (every run with --force), in launch order, with its cell, its state and
+    the CPU time it has left."""
+    from .experiment.plan import run_costs
+
+    chosen = [(r, s) for r, s in zip(runs, states) if force or s.state != "done"]
+    costs = run_costs([r for r, _ in chosen], [s for _, s in chosen], out)
+    for (run, state), cost in zip(chosen, costs):
+        reading = readings.get(run.run_id, "")
+        method = f"{run.method} ({reading})" if reading else run.method
+        console.print(f"  {run.run_id}  {run.task} {method} v={run.velocity:g} seed {run.seed}  {state.state} "
+                      f"{state.epochs_done}/{run.epochs}  about {cost / 60:.0f} CPU-min", markup=False, highlight=False)
+
+
 def _hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
 
@@ -310,6 +324,8 @@ def _execute(grid, smoke: bool, cells, skipped, results: Path | None, jobs: int 
     corrupt = [s for s in states if s.state == "corrupt"]
     for s in corrupt:
         console.print(f"[red]corrupt[/red] {s.detail} (left in place; --force retrains it)")
+    if dry_run:
+        _print_plan(runs, states, force, out, _readings(grid, cells))
     if dry_run or not todo:
         return
     try:

@@ -242,6 +242,9 @@ def test_run_smoke_twice_then_status_all_done(tmp_path):
     assert "4 done" in status.output
     dry = runner.invoke(app, ["run", str(grid), "--seeds", "1", "--results", str(tmp_path / "r"), "--dry-run"])
     assert "4 runs (4 missing)" in dry.output and "CPU-hours left" in dry.output
+    listed = [line for line in dry.output.splitlines() if line.startswith("  ")]  # each run it would train
+    assert len({line.split()[0] for line in listed}) == 4, dry.output
+    assert all(" seed 0  missing 0/" in line and line.endswith(" CPU-min") for line in listed), dry.output
 
 
 @pytest.mark.parametrize("line, key, allowed", [

@@ -110,6 +110,14 @@ def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Cou
     return states, Counter(s.state for s in states), left
 
 
+def run_costs(configs: list[RunConfig], states: list[RunState], out: str | Path) -> list[float]:
+    """Per run, the CPU seconds its unfinished epochs cost on this machine's CPU type (``plan``'s total, split):
+    what a --dry-run lists beside each run it would train."""
+    speed, cpu = measured_speed(out), cpu_model()
+    return [cpu_seconds_left([c], [c.epochs if s.state == "done" else s.epochs_done], speed, cpu)
+            for c, s in zip(configs, states)]
+
+
 class Pace:
     """A running grid's time left: the plan's CPU work finished since the start, per wall second, applied
     to the work still left.
