@@ -542,6 +542,9 @@ def status(
 
     out = _results(results, smoke)
     problems: list[str] = []
+    if not out.is_dir() and not as_json:  # a mistyped --results reads as "nothing stored": say so
+        console.print(f"[yellow]warning[/yellow]: no results folder {out}: nothing is stored there; give --results "
+                      "the folder the runs went to", highlight=False)
     if grid is None:
         runs, problems = stored_runs(out)
         # a run's variant: the overrides it was made with (goal_view=initial, td_loss=squared, speed_unit=arc)
@@ -595,9 +598,8 @@ def status(
             console.print(f"{s.run_id} {s.state}: {s.detail}", markup=False, highlight=False)
     for line in problems:
         console.print(f"unreadable {line}", markup=False, highlight=False)
-    console.print(", ".join(f"{n} {k}" for k, n in sorted(counts.items())) +
-                  (f", {len(problems)} unreadable" if problems else "") +
-                  f"; {_hours(spent)} spent, about {_hours(left)} left")
+    tally = [f"{n} {k}" for k, n in sorted(counts.items())] + ([f"{len(problems)} unreadable"] if problems else [])
+    console.print((", ".join(tally) or "no runs") + f"; {_hours(spent)} spent, about {_hours(left)} left")
 
 
 @app.command()
@@ -791,7 +793,9 @@ def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="resu
         written = write_report(results)
         if readme is not None:
             relative = os.path.relpath(results.resolve(), readme.resolve().parent).replace(os.sep, "/")
-            write_readme(readme, readme_summary(written.claims, written.sections, written.complete_runs, relative))
+            states = {figure.id: figure.state for figure in written.figures}
+            write_readme(readme, readme_summary(written.claims, written.sections, written.complete_runs, relative,
+                                                states))
     except ValueError as error:
         _fail(str(error))
     except OSError as error:

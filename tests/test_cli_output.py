@@ -358,3 +358,13 @@ def test_render_of_a_committed_run_says_the_policy_is_not_committed_and_how_to_g
     assert trained.exit_code == 0, trained.output
     assert RunConfig.from_dict(captured["config"]).run_id == run_id  # the same id
     assert Path(captured["out"]) != results  # trained elsewhere: the committed metrics stay as they are
+
+
+def test_status_of_a_results_folder_that_does_not_exist_says_so(tmp_path):
+    """A mistyped --results must not read as a grid with nothing stored."""
+    missing = tmp_path / "no-such-folder"
+    result = _invoke("status", "--results", str(missing))
+    assert result.exit_code == 0
+    assert f"warning: no results folder {missing}: nothing is stored there" in " ".join(result.output.split())
+    assert result.output.rstrip().splitlines()[-1].startswith("no runs;")
+    assert not missing.exists()  # status only reads

@@ -48,6 +48,8 @@ def test_report_readme_writes_the_block_and_refuses_a_readme_without_one(tmp_pat
     assert "| 4. DHER learns faster on Dy-Reaching and Dy-Circling than on Dy-Pushing. |" in text
     assert "](results/REPORT.md#why-dy-snakes-dqn-fails)" in text  # anchors as GitHub renders the headings
     assert "(results/figures/fig3a.png)" in text
+    assert "Claims by verdict: *like for like*: no data yet 1, 2, 3, 4, 5, 6, 7, 8. *as published*: no data yet" in text
+    assert "<br>Figure 3a (no data)" in text and "<br>Figure 3c (partial)" in text  # 3 of 5 seeds
     bare = tmp_path / "BARE.md"
     bare.write_text("no block here\n")
     refused = CliRunner().invoke(app, ["report", "--results", str(results), "--readme", str(bare)])
@@ -73,6 +75,7 @@ def test_the_readme_block_is_what_the_committed_runs_give(tmp_path):
     disagree."""
     results = _committed_runs(tmp_path / "results")
     written = write_report(results)
-    expected = readme_summary(written.claims, written.sections, written.complete_runs, "results")
+    expected = readme_summary(written.claims, written.sections, written.complete_runs, "results",
+                              {figure.id: figure.state for figure in written.figures})
     assert _block((ROOT / "README.md").read_text(encoding="utf-8")) == expected.rstrip("\n"), \
         "README's results block is stale: run `dherbench report --readme README.md`"

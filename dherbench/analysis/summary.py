@@ -56,11 +56,30 @@ def _claims_table(claims: list[ClaimResult]) -> list[str]:
     return lines
 
 
-def _figures_table(report_link: str, figures_dir: str) -> list[str]:
-    """The figures three to a row, each linked to the report and named under its picture."""
+def tally(claims: list[ClaimResult]) -> str:
+    """The claims grouped by verdict, reading by reading: the answer at a glance."""
+    parts = []
+    for name in READINGS:
+        groups: dict[str, list[str]] = {}
+        for c in claims:
+            verdict = c.reading_headline(name)
+            if verdict != "-":
+                word = "no data yet" if verdict.startswith("inconclusive (no data") else verdict.split(" (")[0]
+                groups.setdefault(word, []).append(str(c.claim.number))
+        if groups:
+            parts.append(f"*{name}*: " + "; ".join(f"{v} {', '.join(groups[v])}" for v in
+                                                   ("supported", "contradicted", "inconclusive", "no data yet")
+                                                   if v in groups))
+    return "Claims by verdict: " + ". ".join(parts) + "."
+
+
+def _figures_table(report_link: str, figures_dir: str, states: dict[str, str]) -> list[str]:
+    """The figures three to a row, each linked to the report and named under its picture, with its state
+    ("partial", "no data") where it is not complete."""
     def cell(f):
         title = FIGURES[f].title
-        return f"[![{title}]({figures_dir}/fig{f}.png)]({report_link})<br>{title.split(':')[0]}"
+        state = f" ({states[f]})" if states.get(f) else ""
+        return f"[![{title}]({figures_dir}/fig{f}.png)]({report_link})<br>{title.split(':')[0]}{state}"
 
     cells = [cell(f) for f in SUMMARY_FIGURES]
     return ["|" + " |" * COLUMNS, "|---" * COLUMNS + "|",
@@ -68,9 +87,9 @@ def _figures_table(report_link: str, figures_dir: str) -> list[str]:
 
 
 def readme_summary(claims: list[ClaimResult], sections: list[Section], complete_runs: int,
-                   results_dir: str = "results") -> str:
+                   results_dir: str = "results", figure_states: dict[str, str] | None = None) -> str:
     """The README block: the claims' verdicts, the "why" sections' answers, the figures (paths relative to the
-    README, which sits beside ``results_dir``)."""
+    README, which sits beside ``results_dir``; ``figure_states``: figure id -> "partial", "no data", ...)."""
     report = f"{results_dir}/REPORT.md"
     lines = [
         START,
@@ -80,7 +99,10 @@ def readme_summary(claims: list[ClaimResult], sections: list[Section], complete_
         "brackets, the complete seeds per cell behind it. *Like for like*: every method sees the live goal, "
         "Dy-Snake's DQN trains with the companion's Huber loss. *As published*: the DDPG baselines read the goal "
         "at reset, as the OpenAI Baselines code the paper cites did. *Squared TD loss*: every Dy-Snake DQN with a "
-        "squared TD loss.",
+        "squared TD loss. A bootstrap over 3 seeds gives intervals that are too narrow: treat a verdict from "
+        "fewer than 5 seeds as preliminary.",
+        "",
+        tally(claims),
         "",
         *_claims_table(claims),
         "",
@@ -88,7 +110,7 @@ def readme_summary(claims: list[ClaimResult], sections: list[Section], complete_
         "",
         *[f"- [{s.title}]({report}#{s.anchor}): {s.headline}" for s in sections],
         "",
-        *_figures_table(report, f"{results_dir}/figures"),
+        *_figures_table(report, f"{results_dir}/figures", figure_states or {}),
         END,
     ]
     return "\n".join(lines) + "\n"
