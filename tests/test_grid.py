@@ -310,3 +310,17 @@ def test_a_cells_reading_is_its_variants_label_or_the_base_label_where_the_metho
     assert grid.reading("her", "published") == "as published, goal at reset"
     assert grid.reading("her", None) == "live goal"
     assert grid.reading("dher", None) == ""  # DHER runs in one reading only
+
+
+def test_every_shipped_grid_names_real_figures_and_every_figure_names_its_grid():
+    """A grid's `figures` and a figure's `grid` are two ends of one link: neither may point at nothing."""
+    from dherbench.analysis.figures import FIGURES
+    from dherbench.experiment.grid import available_grids, load_grid
+
+    grids = {name: load_grid(name) for name in available_grids()}
+    for name, grid in grids.items():
+        unknown = set(grid.figures) - set(FIGURES)
+        assert not unknown, f"{name}.toml names figures {sorted(unknown)} that FIGURES lacks"
+    for figure_id, spec in FIGURES.items():
+        assert spec.grid in grids, f"figure {figure_id} reads grid {spec.grid!r}, which is not shipped"
+        assert figure_id in grids[spec.grid].figures, f"{spec.grid}.toml does not list figure {figure_id}"
