@@ -78,6 +78,22 @@ def test_the_section_says_neither_and_not_decided(tmp_path):
     assert "**Not decided yet**" in text and "`dherbench run arc --dry-run`" in text
 
 
+
+def test_one_contradicted_test_decides_a_reading_before_its_other_cells_have_runs(tmp_path):
+    """Two seeds of DDPG live reaching the goal already contradict the paper's 3b in that reading."""
+    _write_3b(tmp_path, {}, _levels(1.0, 1.0, 0.9, 1.0, 1.0))
+    for seed in range(2):
+        write_run(tmp_path, "dy-circling", "plain", seed, rising(0.95, 2, seed), velocity=0.011, env_kwargs=ARC)
+    frame, figures = _figures(tmp_path)
+    section = speed_unit.section(frame, figures)
+    text = "\n".join(section.markdown())
+    assert "| arc unit, live goal (v metres of arc per step, 11 mm) | **contradicted** |" in text
+    assert "| arc unit, as published (v metres of arc per step, 11 mm) | **no data** |" in text
+    assert section.headline == "Not decided yet"
+    assert "So far, per reading: angle unit, live goal: contradicted." in section.finding
+    assert "arc unit, live goal: contradicted. arc unit, as published: no data." in section.finding
+
+
 def test_the_report_carries_the_speed_unit_section(both_units):
     report = write_report(both_units).path.read_text()
     assert "## Why Figure 3b may have moved its goal faster: the speed unit" in report

@@ -71,12 +71,12 @@ def _reading_name(unit: str, view: str) -> str:
 
 def unit_finding(verdicts: dict[tuple[str, str], str], missing: list) -> str:
     """In plain words, which unit's readings show the paper's 3b ((unit, view) -> the picture tests' verdict)."""
-    if missing:
+    each = " ".join(f"{_reading_name(u, view)}: {v}." for (u, view), v in verdicts.items())
+    if "no data" in verdicts.values():
         return (f"**Not decided yet**: the cells it needs lack complete runs ({group_missing(missing)}). "
-                "`dherbench run arc --dry-run` says what is left.")
+                f"`dherbench run arc --dry-run` says what is left. So far, per reading: {each}")
     fits = {unit: [view for (u, view), v in verdicts.items() if u == unit and v == "supported"] for unit in ("angle", "arc")}
     fails = {unit: all(v == "contradicted" for (u, _), v in verdicts.items() if u == unit) for unit in ("angle", "arc")}
-    each = " ".join(f"{_reading_name(u, view)}: {v}." for (u, view), v in verdicts.items())
     if fits["arc"] and not fits["angle"]:
         headline = (f"**The arc unit.** Only with the goal at 11 mm per step ({' and '.join(fits['arc'])}) do the "
                     "baselines fail while DHER learns and beats them, as in the paper's 3b; at the companion's "
@@ -112,8 +112,9 @@ def section(frame: pd.DataFrame, figures: dict[str, FigureData]) -> Section | No
     for figure_id, unit, _ in UNITS:
         for variant, view in VIEWS:
             readings[(unit, view)] = [evaluate_test(t, figures) for t in picture_tests(figure_id, variant)]
-    verdicts = {key: "no data" if any(r.missing for r in results) else combine(results)
-                for key, results in readings.items()}
+    # a reading is decided against the paper's 3b by one contradicted test, as a claim is; else it waits for data
+    verdicts = {key: combine(results) if "contradicted" in [r.verdict for r in results] or
+                not any(r.missing for r in results) else "no data" for key, results in readings.items()}
     missing = [m for results in readings.values() for r in results for m in r.missing]
     claims = evaluate_claims(figures, ARC_CLAIMS)
     finding = unit_finding(verdicts, missing)
