@@ -193,8 +193,7 @@ def train(
 
         try:
             with sigterm_as_interrupt():
-                stopping = {"stop_after": stop_after} if stop_after is not None else {}
-                result = run_one(config.to_dict(), str(out), force=force, on_epoch=report, **stopping)
+                result = run_one(config.to_dict(), str(out), force=force, on_epoch=report, stop_after=stop_after)
         except KeyboardInterrupt as interrupt:
             bar.stop()
             _say_train_interrupted(config, out, getattr(interrupt, "exit_code", 130))
@@ -274,18 +273,24 @@ def _expanded(grid_name: str, expansion, seeds: int | None, epochs: int | None, 
     return grid, found, skipped
 
 
-def _print_plan(runs, states, force: bool, out: Path, readings: dict[str, str]) -> None:
+def _print_plan(runs, states, costs, force: bool, readings: dict[str, str]) -> None:
     """--dry-run: each run not yet done (every run with --force), in launch order, with its cell, its state and
     the CPU time it has left."""
-    from .experiment.plan import run_costs
+    for run, state, cost in zip(runs, states, costs):
+        if force or state.state != "done":
+            console.print(f"  {run.run_id}  {_cell_name(run, readings)}  {state.state} {state.epochs_done}/"
+                          f"{run.epochs}  about {cost / 60:.0f} CPU-min", markup=False, highlight=False)
 
-    chosen = [(r, s) for r, s in zip(runs, states) if force or s.state != "done"]
-    costs = run_costs([r for r, _ in chosen], [s for _, s in chosen], out)
-    for (run, state), cost in zip(chosen, costs):
-        reading = readings.get(run.run_id, "")
-        method = f"{run.method} ({reading})" if reading else run.method
-        console.print(f"  {run.run_id}  {run.task} {method} v={run.velocity:g} seed {run.seed}  {state.state} "
-                      f"{state.epochs_done}/{run.epochs}  about {cost / 60:.0f} CPU-min", markup=False, highlight=False)
+
+def _method_name(config, readings: dict[str, str]) -> str:
+    """The method, and which of its cells where the grid runs it in several: "her (as published, ...)"."""
+    reading = readings.get(config.run_id, "")
+    return f"{config.method} ({reading})" if reading else config.method
+
+
+def _cell_name(config, readings: dict[str, str]) -> str:
+    """A run's cell in one line: "dy-circling her (as published, goal at reset) v=0.011 seed 1"."""
+    return f"{config.task} {_method_name(config, readings)} v={config.velocity:g} seed {config.seed}"
 
 
 def _hours(seconds: float) -> str:
@@ -297,7 +302,7 @@ def _execute(grid, smoke: bool, cells, skipped, results: Path | None, jobs: int 
     """The body shared by `run` and `sweep`: plan, then launch what is missing of ``cells`` ((cell, run) pairs)."""
     from .experiment.interrupt import Interrupted, WorkerLost
     from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
-    from .experiment.plan import check_writable, plan
+    from .experiment.plan import check_writable, plan_runs
     from .experiment.preflight import check_buildable
 
     runs = [run for _, run in cells]
@@ -314,7 +319,8 @@ def _execute(grid, smoke: bool, cells, skipped, results: Path | None, jobs: int 
         check_writable(out)
     except ValueError as error:
         _fail(str(error))
-    states, counts, left = plan(runs, out)
+    states, counts, costs = plan_runs(runs, out)
+    left = sum(costs)
     for line in skipped:
         console.print(f"[yellow]skipped[/yellow] {line}")
     todo = [r for r, s in zip(runs, states) if force or s.state not in ("done", "running")]
@@ -325,7 +331,7 @@ def _execute(grid, smoke: bool, cells, skipped, results: Path | None, jobs: int 
     for s in corrupt:
         console.print(f"[red]corrupt[/red] {s.detail} (left in place; --force retrains it)")
     if dry_run:
-        _print_plan(runs, states, force, out, _readings(grid, cells))
+        _print_plan(runs, states, costs, force, _readings(grid, cells))
     if dry_run or not todo:
         return
     try:
@@ -425,14 +431,10 @@ class _Progress:
         for column in ("running run", "task", "method", "velocity", "seed", "epoch"):
             table.add_column(column, no_wrap=True)
         for config, state in running:
-            table.add_row(config.run_id, config.task, self._method(config), f"{config.velocity:g}", str(config.seed),
+            table.add_row(config.run_id, config.task, _method_name(config, self.readings), f"{config.velocity:g}",
+                          str(config.seed),
                           f"{state.epochs_done}/{state.epochs}")
         return table
-
-    def _method(self, config) -> str:
-        """The method, and which of its cells where the grid runs it in several: "her (as published, ...)"."""
-        reading = self.readings.get(config.run_id, "")
-        return f"{config.method} ({reading})" if reading else config.method
 
     def update(self, update: dict) -> None:
         finished = update["finished"]
@@ -440,7 +442,7 @@ class _Progress:
         for result in finished[self.reported:]:
             self.reported += 1
             config = self.by_id.get(result["run_id"])
-            what = (f"{config.task} {self._method(config)} v={config.velocity:g} seed {config.seed}" if config else "")
+            what = _cell_name(config, self.readings) if config else ""
             line = f"[{self.reported}/{len(self.todo)}] {result['status']:<8} {result['run_id']}  {what}"
             if result.get("seconds"):
                 line += f"  {result['seconds'] / 60:.1f} min wall"  # this call's; `status` gives CPU time

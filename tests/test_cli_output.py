@@ -346,7 +346,7 @@ def test_render_of_a_committed_run_says_the_policy_is_not_committed_and_how_to_g
 
     captured = {}
 
-    def fake_run_one(config, out, force=False, on_epoch=None):
+    def fake_run_one(config, out, force=False, on_epoch=None, stop_after=None):
         captured["config"], captured["out"] = config, out
         return {"run_id": "", "status": "done", "seconds": 0.0, "error": ""}
 

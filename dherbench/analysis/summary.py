@@ -12,6 +12,7 @@ from pathlib import Path
 from ..experiment import store
 from .claims import READINGS
 from .figures import FIGURES
+from .markdown import bold
 from .verdicts import ClaimResult, TestResult
 from .why import Section
 
@@ -51,7 +52,7 @@ def _claims_table(claims: list[ClaimResult]) -> list[str]:
         readings = [name for name in READINGS if c.reading_headline(name) != "-"]
         why = "; ".join(f"{name}: {why_line(c, name)}" for name in readings)
         lines.append(f"| {c.claim.number}. {c.claim.text} | "
-                     + " | ".join(c.reading_summary(name, lambda h: h if h == "-" else f"**{h}**") for name in READINGS)
+                     + " | ".join(c.reading_summary(name, bold) for name in READINGS)
                      + f" | {why.replace('|', chr(92) + '|')} |")
     return lines
 

@@ -104,18 +104,17 @@ def cpu_seconds_left(configs: list[RunConfig], epochs_done: list[int], speed: di
 
 def plan(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, float]:
     """(state of each run, count per state, CPU seconds left on this machine's CPU type)."""
+    states, counts, costs = plan_runs(configs, out)
+    return states, counts, sum(costs)
+
+
+def plan_runs(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState], Counter, list[float]]:
+    """``plan`` with the CPU seconds left per run (what a --dry-run lists beside each run), not only their sum."""
     states = [safe_state(c, out) for c in configs]
-    epochs_done = [c.epochs if s.state == "done" else s.epochs_done for c, s in zip(configs, states)]
-    left = cpu_seconds_left(configs, epochs_done, measured_speed(out), cpu_model())
-    return states, Counter(s.state for s in states), left
-
-
-def run_costs(configs: list[RunConfig], states: list[RunState], out: str | Path) -> list[float]:
-    """Per run, the CPU seconds its unfinished epochs cost on this machine's CPU type (``plan``'s total, split):
-    what a --dry-run lists beside each run it would train."""
     speed, cpu = measured_speed(out), cpu_model()
-    return [cpu_seconds_left([c], [c.epochs if s.state == "done" else s.epochs_done], speed, cpu)
-            for c, s in zip(configs, states)]
+    costs = [cpu_seconds_left([c], [c.epochs if s.state == "done" else s.epochs_done], speed, cpu)
+             for c, s in zip(configs, states)]
+    return states, Counter(s.state for s in states), costs
 
 
 class Pace:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import pandas as pd
 
 from ..claims import (AS_PUBLISHED, CLAIMS, HYPOTHESIS_BASELINES, LIKE_FOR_LIKE, PUBLISHED, WORKS, Claim, Reading,
-                      Test, ddpg_name)
+                      Test, cells_of, ddpg_name)
 from ..figures import FigureData
 from ..markdown import HYPOTHESIS_HEADER, bold, format_hypothesis_test, format_test, schedule_line
 from ..verdicts import TestResult, combine, evaluate_claims, evaluate_test, group_missing
@@ -26,18 +26,14 @@ UNITS = ((ANGLE, "angle", "v radians per step, 1.1 mm"), (ARC, "arc", "v metres 
 VIEWS = ((None, "live goal"), (PUBLISHED, "as published"))
 
 
-def _cell(figure_id: str, method: str, variant: str | None) -> tuple:
-    return (figure_id, method) if variant is None else (figure_id, method, variant)
-
-
 def picture_tests(figure_id: str, variant: str | None) -> tuple[Test, ...]:
     """The paper's 3b as tests on one reading: each sparse baseline fails, DHER learns and beats each."""
     view = " as published" if variant else ""
     dher = ((figure_id, "dher"),)
     return tuple(Test(f"{figure_id}: {ddpg_name(b)}{view} final < {WORKS}", "below", "final",
-                      (_cell(figure_id, b, variant),), threshold=WORKS) for b in HYPOTHESIS_BASELINES) + (
+                      cells_of((figure_id,), b, variant), threshold=WORKS) for b in HYPOTHESIS_BASELINES) + (
         Test(f"{figure_id}: DHER final > {WORKS}", "above", "final", dher, threshold=WORKS),) + tuple(
-        Test(f"{figure_id}: DHER > {ddpg_name(b)}{view}", "greater", "final", dher, (_cell(figure_id, b, variant),))
+        Test(f"{figure_id}: DHER > {ddpg_name(b)}{view}", "greater", "final", dher, cells_of((figure_id,), b, variant))
         for b in HYPOTHESIS_BASELINES)
 
 
@@ -46,10 +42,10 @@ def _claim_tests(number: int, variant: str | None) -> tuple[Test, ...]:
     view = " as published" if variant else ""
     if number == 1:
         return tuple(Test(f"{ARC}: DHER > {ddpg_name(b)}{view}", "greater", "final", ((ARC, "dher"),),
-                          (_cell(ARC, b, variant),)) for b in HYPOTHESIS_BASELINES)
+                          cells_of((ARC,), b, variant)) for b in HYPOTHESIS_BASELINES)
     if number == 2:
         return (Test(f"{ARC}: DDPG > DDPG+HER{', both' if variant else ''}{view}", "greater", "final",
-                     (_cell(ARC, "plain", variant),), (_cell(ARC, "her", variant),)),)
+                     cells_of((ARC,), "plain", variant), cells_of((ARC,), "her", variant)),)
     return (Test(f"AUC DHER: {ARC} > 3c", "greater", "auc", ((ARC, "dher"),), (("3c", "dher"),)),)
 
 
