@@ -28,14 +28,14 @@ import pyarrow.parquet as pq
 
 from dherbench.experiment import plan, store
 from dherbench.experiment.config import RunConfig
-from dherbench.experiment.provenance import recorded_cpu_model
+from dherbench.experiment.provenance import recorded_cpu_model, recorded_speed_revision
 
-Run = tuple[str, RunConfig, float, float, str, "str | None"]
+Run = tuple[str, RunConfig, float, float, str, "str | None", int]
 
 
 def stored(results: Path) -> list[Run]:
-    """(run id, request, CPU seconds, training episodes, start time, CPU type) of each complete run whose
-    every epoch has cpu_s."""
+    """(run id, request, CPU seconds, training episodes, start time, CPU type, speed revision) of each complete
+    run whose every epoch has cpu_s."""
     out = []
     for folder in store.run_folders(results):
         metrics, config = folder / store.METRICS, folder / store.CONFIG
@@ -49,23 +49,23 @@ def stored(results: Path) -> list[Run]:
             continue
         started = str(stored_config.get("provenance", {}).get("written_at", ""))
         out.append((folder.name, request, float(sum(cpu)), float(request.epochs * request.episodes_per_epoch),
-                    started, recorded_cpu_model(stored_config)))
+                    started, recorded_cpu_model(stored_config), recorded_speed_revision(stored_config)))
     return out
 
 
 def _totals(runs: list[Run]) -> dict[tuple, list[float]]:
     """[CPU seconds, episodes] summed per speed key."""
     totals: dict[tuple, list[float]] = defaultdict(lambda: [0.0, 0.0])
-    for _, config, cpu, episodes, _, cpu_type in runs:
-        plan.add_to_totals(totals, config.task, config.algo, config.method, cpu, episodes, cpu_type)
+    for _, config, cpu, episodes, _, cpu_type, revision in runs:
+        plan.add_to_totals(totals, config.task, config.algo, config.method, cpu, episodes, cpu_type, revision)
     return totals
 
 
-def _speed(totals: dict[tuple, list[float]], config: RunConfig, cpu_type: str | None, cpu: float = 0.0,
-           episodes: float = 0.0) -> dict[tuple, float]:
+def _speed(totals: dict[tuple, list[float]], config: RunConfig, cpu_type: str | None, revision: int,
+           cpu: float = 0.0, episodes: float = 0.0) -> dict[tuple, float]:
     """Seconds per episode per speed key, with one run's own (cpu, episodes) taken out."""
     speed = {}
-    for key in plan.speed_keys(config.task, config.algo, config.method, cpu_type):
+    for key in plan.speed_keys(config.task, config.algo, config.method, cpu_type, revision):
         s, n = totals[key][0] - cpu, totals[key][1] - episodes
         if n > 0:
             speed[key] = s / n
@@ -91,9 +91,10 @@ def main() -> None:
     print("|---|---|---|---:|---:|---:|")
     planned_sum = taken_sum = 0.0
     ratios = []
-    for run_id, config, cpu, episodes, _, cpu_type in runs:
-        speed = _speed(totals, config, cpu_type) if args.before else _speed(totals, config, cpu_type, cpu, episodes)
-        planned = episodes * plan.seconds_per_episode(speed, config, cpu_type)
+    for run_id, config, cpu, episodes, _, cpu_type, revision in runs:  # each planned as the code that trained it
+        speed = _speed(totals, config, cpu_type, revision) if args.before else \
+            _speed(totals, config, cpu_type, revision, cpu, episodes)
+        planned = episodes * plan.seconds_per_episode(speed, config, cpu_type, revision)
         planned_sum, taken_sum = planned_sum + planned, taken_sum + cpu
         ratios.append(planned / cpu)
         print(f"| {run_id} | {config.task} | {config.method} | "

@@ -112,8 +112,12 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
+_BOOLEANS = {"true": True, "false": False}  # --hp/--env values spelled as in a grid's TOML
+
+
 def _parse_overrides(items: list[str] | None, what: str) -> tuple:
-    """NAME=VALUE pairs, values read as Python literals where they parse (else strings)."""
+    """NAME=VALUE pairs, values read as Python literals where they parse, true/false as booleans (as in a
+    grid's TOML), else strings."""
     import ast
 
     pairs = []
@@ -122,7 +126,7 @@ def _parse_overrides(items: list[str] | None, what: str) -> tuple:
             _fail(f"{what} override {item!r} is not NAME=VALUE")
         name, raw = item.split("=", 1)
         try:
-            value = ast.literal_eval(raw)
+            value = _BOOLEANS[raw.strip()] if raw.strip() in _BOOLEANS else ast.literal_eval(raw)
         except (ValueError, SyntaxError):
             value = raw
         pairs.append((name.strip(), value))
@@ -278,8 +282,9 @@ def _print_plan(runs, states, costs, force: bool, readings: dict[str, str]) -> N
     the CPU time it has left."""
     for run, state, cost in zip(runs, states, costs):
         if force or state.state != "done":
+            lost = " (no checkpoint: trains again from epoch 0)" if state.resumable < state.epochs_done else ""
             console.print(f"  {run.run_id}  {_cell_name(run, readings)}  {state.state} {state.epochs_done}/"
-                          f"{run.epochs}  about {cost / 60:.0f} CPU-min", markup=False, highlight=False)
+                          f"{run.epochs}{lost}  about {cost / 60:.0f} CPU-min", markup=False, highlight=False)
 
 
 def _method_name(config, readings: dict[str, str]) -> str:

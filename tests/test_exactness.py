@@ -254,3 +254,59 @@ def test_flat_adam_state_moves_both_ways_with_torch_adam():
         _adam_steps(net, opt, 10, seed=4)
     for a, b, c in zip(*(n.parameters() for n in nets)):
         assert th.equal(a, b) and th.equal(a, c)
+
+
+def test_flat_adam_equals_torch_adam_with_zero_and_subnormal_second_moments():
+    """``FlatAdam.floor_sqrt`` (raising moments below 2**-126 before the root) leaves every bit as torch's Adam
+    computes it: a late run's state, dead units' moments decaying through the subnormal range and zeros."""
+    from dherbench.baselines.flat_adam import FlatAdam
+
+    tiny = th.finfo(th.float32).tiny
+    ours, theirs = _mlp(0), _mlp(0)
+    flat, stock = FlatAdam(ours.parameters(), lr=1e-3), th.optim.Adam(theirs.parameters(), lr=1e-3)
+    _adam_steps(ours, flat, 3, seed=5)
+    _adam_steps(theirs, stock, 3, seed=5)
+    dead = slice(0, 6000)
+    flat._exp_avg_sq[dead] = th.cat([th.logspace(-34, -45, 4000), th.zeros(2000)])  # normal .. subnormal, zeros
+    flat._exp_avg[dead] = th.logspace(-20, -40, 6000)
+    import pickle
+
+    from dherbench.experiment.checkpoint import _own_storage
+
+    stock.load_state_dict(pickle.loads(pickle.dumps(_own_storage(flat.state_dict()))))  # a copy: no shared moments
+    assert (flat._exp_avg_sq < tiny).sum() > 3000
+    floored = []
+    original = FlatAdam._floor_is_exact
+    FlatAdam._floor_is_exact = lambda self, c2, eps: floored.append(original(self, c2, eps)) or floored[-1]
+    try:
+        gen = th.Generator().manual_seed(6)
+        for step in range(100):
+            x = th.randn(64, 16, generator=gen)
+            for net, opt in ((ours, flat), (theirs, stock)):
+                opt.zero_grad()
+                net(x).pow(2).mean().backward()
+                offset = 0
+                for p in net.parameters():  # the dead block keeps a zero gradient (at step 50, a tiny one)
+                    low, high = max(0, dead.start - offset), min(p.numel(), dead.stop - offset)
+                    if low < high:
+                        p.grad.view(-1)[low:high] = 1e-21 if step == 50 else 0.0
+                    offset += p.numel()
+                opt.step()
+            for a, b in zip(ours.parameters(), theirs.parameters()):
+                assert th.equal(a, b), step
+    finally:
+        FlatAdam._floor_is_exact = original
+    assert floored and all(floored)  # the floor was taken at every step
+    for a, b in zip(ours.parameters(), theirs.parameters()):
+        assert th.equal(flat.state[a]["exp_avg_sq"], stock.state[b]["exp_avg_sq"])
+        assert th.equal(flat.state[a]["exp_avg"], stock.state[b]["exp_avg"])
+    assert (flat._exp_avg_sq < tiny).sum() > 1000  # the moments themselves are left as they are
+
+
+def test_the_sqrt_floor_is_skipped_where_it_would_not_be_exact():
+    from dherbench.baselines.flat_adam import FlatAdam
+
+    flat = FlatAdam(_mlp(0).parameters(), lr=1e-3)
+    assert flat._floor_is_exact(0.0316, 1e-8)
+    assert not flat._floor_is_exact(0.0316, 1e-30)  # eps this small: its ulp is below sqrt(tiny) / c2
+    assert not flat._floor_is_exact(1e-5, 1e-8)

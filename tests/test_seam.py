@@ -104,3 +104,32 @@ def test_the_command_line_reports_a_seam_error_in_one_line(tmp_path):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "stable-baselines3 2.99.0 lacks HerReplayBuffer._sample_goals" in lines[0]
     assert "supported: stable-baselines3 2.9.x" in lines[0]
+
+
+@pytest.mark.parametrize("task, strategy", [("dy-reaching", "future"), ("dy-snake", "final")])
+def test_the_her_buffer_is_built_as_sb3_builds_it_less_the_info_dicts(task, strategy):
+    """``init_her_buffer_without_infos`` sets every attribute SB3's constructor sets, to the same values."""
+    import numpy as np
+    from stable_baselines3 import HerReplayBuffer
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from dherbench.baselines.fast_buffer import DiscardedInfos, FastHerReplayBuffer
+
+    env = DummyVecEnv([lambda: make_env(task)] * 2)
+    arguments = dict(buffer_size=300, observation_space=env.observation_space, action_space=env.action_space,
+                     env=env, device="cpu", n_envs=2, n_sampled_goal=3, goal_selection_strategy=strategy)
+    stock, ours = HerReplayBuffer(**arguments), FastHerReplayBuffer(**arguments)
+    assert isinstance(ours.infos, DiscardedInfos) and stock.infos.shape == (150, 2)
+    def same(a, b) -> bool:
+        if isinstance(a, dict):
+            return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+        if isinstance(a, np.ndarray):
+            return isinstance(b, np.ndarray) and a.dtype == b.dtype and np.array_equal(a, b)
+        return type(a) is type(b) and (a is b or a == b)
+
+    for name, value in vars(stock).items():
+        if name != "infos":
+            assert same(value, getattr(ours, name)), name
+    with pytest.raises(KeyError):
+        FastHerReplayBuffer(**{**arguments, "goal_selection_strategy": "sometimes"})
+

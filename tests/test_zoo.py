@@ -38,6 +38,8 @@ NOT_EXPRESSED = {
     "sac": {},
     "dqn": {"double_q": "double Q-learning", "planned_total_steps": "planned_total_steps", "td_loss": "td_loss"},
 }
+for _arguments in NOT_EXPRESSED.values():  # an option of every dherbench algorithm class, off by default
+    _arguments["flush_subnormals"] = "flush_subnormals"
 
 
 def readme_commands(script: str) -> list[list[str]]:

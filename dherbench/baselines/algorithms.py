@@ -30,12 +30,18 @@ from stock SB3 is changed; everything else is SB3's own code path:
   keeps Q bounded (``benchmarks/snake_q_drift.py``), and on the companion's
   20 x 20 grid DQN then learns (``benchmarks/snake_geometry.py``). The paper
   does not say which loss its DQN curve was trained with.
+- ``FlushesSubnormals``: ``flush_subnormals=True`` runs every optimiser
+  step with subnormal floats flushed to zero (``subnormals``), for CPUs slow
+  on subnormal arithmetic; off by default. (The late epochs' slowdown on this
+  machine is torch's sqrt, which ``FlatAdam.floor_sqrt`` removes exactly.)
 - ``StopsBetweenRollouts``: lets the train loop end ``learn`` after a given
   episode, once its last transition is stored and trained on (SB3's own way,
   a callback's ``on_step`` returning False, drops the transition it has seen).
 """
 
 from __future__ import annotations
+
+import operator
 
 import numpy as np
 import torch as th
@@ -47,10 +53,13 @@ from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtr
 from stable_baselines3.common.type_aliases import RolloutReturn
 from stable_baselines3.common.utils import polyak_update
 
-from ..seam import sb3
+from ..seam import sb3, torch_optim
 from . import methods
 from .flat_adam import FlatAdam
 from .normalizer import EpisodeBatchNormalizer
+from .subnormals import flush_subnormals_in_steps
+
+torch_optim.skip_dynamo_import()  # every model built from here makes optimisers (seam.torch_optim)
 
 NEXT_GOALS = methods.ALGOS["ddpg"].choices["next_goal"].values  # CompanionDDPG(next_goal=...)
 # CompanionDQN(td_loss=...): each of methods.TD_LOSSES, the registry's names, and its loss function
@@ -277,6 +286,30 @@ class CompanionDQN(DQN):
         self.exploration_rate = self.exploration_schedule(progress_remaining)
 
 
+class FlushesSubnormals:
+    """``flush_subnormals``: every optimiser the model trains with steps with subnormals flushed to zero.
+
+    The optimisers are the ones SB3 saves with the model (actor, critic, Q
+    network, SAC's entropy coefficient), found once the model is set up (after
+    ``CompanionDDPG`` has put ``FlatAdam`` in). Mixed in first, before the algorithm.
+    """
+
+    def __init__(self, *args, flush_subnormals: bool = False, **kwargs):
+        self.flush_subnormals = bool(flush_subnormals)
+        super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.flush_subnormals:
+            for optimizer in self.optimizers():
+                flush_subnormals_in_steps(optimizer)
+
+    def optimizers(self) -> list[th.optim.Optimizer]:
+        names = self._get_torch_save_params()[0]
+        found = [operator.attrgetter(name)(self) for name in names]
+        return [o for o in found if isinstance(o, th.optim.Optimizer)]
+
+
 class StopsBetweenRollouts:
     """Ends ``learn`` at the next rollout boundary once ``stop_collecting`` was called.
 
@@ -337,17 +370,18 @@ class RecordsTrainStats:
         return {name: float(np.mean(v)) if v else float("nan") for name, v in stats.items()}
 
 
-class StatsTD3(StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, TD3):
+class StatsTD3(FlushesSubnormals, StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, TD3):
     pass
 
 
-class StatsSAC(StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, SAC):
+class StatsSAC(FlushesSubnormals, StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, SAC):
     pass
 
 
-class StatsCompanionDDPG(StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer, CompanionDDPG):
+class StatsCompanionDDPG(FlushesSubnormals, StopsBetweenRollouts, RecordsTrainStats, EpisodeBatchNormalizer,
+                         CompanionDDPG):
     pass
 
 
-class StatsCompanionDQN(StopsBetweenRollouts, RecordsTrainStats, CompanionDQN):
+class StatsCompanionDQN(FlushesSubnormals, StopsBetweenRollouts, RecordsTrainStats, CompanionDQN):
     pass

@@ -27,7 +27,6 @@ import math
 import operator
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from dherbench.environments.rewards import check_positive, goal_distance, is_success
 
@@ -115,6 +114,8 @@ def find_matches(achieved, desired, failed, eps) -> np.ndarray:
     ach = achieved[episodes].reshape(-1, dim)
     des = desired[episodes].reshape(-1, dim)
     radius = eps * (1.0 + _REL_SLACK) + _ABS_SLACK * math.sqrt(dim)
+    from scipy.spatial import cKDTree  # here: scipy.spatial costs ~0.6 s to import, and training never calls this
+
     pairs = cKDTree(ach).sparse_distance_matrix(cKDTree(des), radius, p=2.0, output_type="ndarray")
     a = pairs["i"].astype(np.int64)
     d = pairs["j"].astype(np.int64)

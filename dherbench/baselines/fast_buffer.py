@@ -24,8 +24,9 @@ observations are rebuilt for the new goal and a relabelled success is done
 - **no info-dict array unless asked for.** Stock ``__init__`` builds a
   ``(buffer_size, n_envs)`` object array of empty dicts even with
   ``copy_info_dict=False``, when nothing reads it (2e6 dicts at 1e6: ~0.2 GB
-  that every checkpoint would pickle). The constructor is SB3's own; that
-  array is dropped right after it (building it costs ~1.6 s once per run).
+  that every checkpoint would pickle). With ``copy_info_dict=False`` the
+  constructor is SB3's less that array (``seam.sb3.init_her_buffer_without_infos``;
+  building it cost ~0.8 CPU-s at every run's start).
 
 Not exact, hence off by default: ``float32_storage=True`` stores float64
 observations (the Fetch tasks') as float32, halving the buffer's largest
@@ -96,11 +97,15 @@ class FastHerReplayBuffer(TaskFacts, HerReplayBuffer):
         terminal_on_success: bool = False,
         seed: int | None = None,
     ):
-        super().__init__(buffer_size, observation_space, action_space, env, device=device, n_envs=n_envs,
-                         optimize_memory_usage=optimize_memory_usage,
-                         handle_timeout_termination=handle_timeout_termination, n_sampled_goal=n_sampled_goal,
-                         goal_selection_strategy=goal_selection_strategy, copy_info_dict=copy_info_dict)
-        if not copy_info_dict:
+        if copy_info_dict:
+            super().__init__(buffer_size, observation_space, action_space, env, device=device, n_envs=n_envs,
+                             optimize_memory_usage=optimize_memory_usage,
+                             handle_timeout_termination=handle_timeout_termination, n_sampled_goal=n_sampled_goal,
+                             goal_selection_strategy=goal_selection_strategy, copy_info_dict=True)
+        else:  # SB3's constructor without the info-dict array it would build and we would drop
+            sb3.init_her_buffer_without_infos(self, buffer_size, observation_space, action_space, env, device, n_envs,
+                                              optimize_memory_usage, handle_timeout_termination, n_sampled_goal,
+                                              goal_selection_strategy)
             self.infos = DiscardedInfos()
         self._keep_task_facts(distance_threshold, terminal_on_success, seed)
         self.float32_storage = bool(float32_storage)

@@ -14,15 +14,44 @@ Its one difference in behaviour: a parameter that received no gradient in a
 step is stepped as if its gradient were zero (torch skips it). Every DDPG
 update gives every actor and critic parameter a gradient, which is where it
 is used (``CompanionDDPG``); elsewhere, use torch's Adam.
+
+One difference in speed, none in bits: the square root of the second moment.
+torch's ``sqrt`` on this CPU costs about 7x more on zeros and 30x more on
+subnormal values than on normal ones (250,000 float32: 0.13 ms normal, 0.93 ms
+zeros, 5.2 ms subnormal; numpy's sqrt has no such gap; flushing subnormals in
+the CPU's float modes does not remove it). Late in a run most of the critic's
+second moments are exactly that: units whose gradient is zero (dead ReLUs)
+decay theirs below float32's smallest normal number, 2**-126 (after epoch 48
+of a Dy-Circling DDPG+HER run, 58% of the actor's and critic's second moments
+were subnormal and 2% zero), and the step's sqrt
+became most of the late epochs' growth (benchmarks/README.md, "A run at its
+floor"). So the moment is raised to 2**-126 before its root is taken
+(``floor_sqrt``), which gives the same denominator, bit for bit:
+
+- for v in [0, 2**-126], sqrt(v) <= 2**-63 (exactly, sqrt is correctly
+  rounded and monotone), so sqrt(v) / c2 <= fl(2**-63 / c2), and for v =
+  2**-126 it is that bound;
+- while fl(2**-63 / c2) is under half an ulp of eps (checked every step,
+  ``_floor_is_exact``; with eps = 1e-8, whose half ulp is 4.4e-16, that holds
+  for c2 = sqrt(1 - beta2**t) > 2.5e-4, and with beta2 = 0.999, c2 >= 0.0316 from the first step),
+  every such value + eps rounds to eps: the denominator is eps exactly either way;
+- every v above 2**-126 is left as it is, and the moments themselves are
+  never changed.
+
+``tests/test_exactness.py`` holds FlatAdam against torch's Adam with zero and
+subnormal moments; where the bound fails the plain root is taken.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch as th
 
 
 class FlatAdam(th.optim.Adam):
     """``torch.optim.Adam`` (one parameter group, no weight decay or amsgrad) on flat buffers."""
+
+    floor_sqrt = True  # raise second moments below the smallest normal float before the root (module docstring)
 
     def __init__(self, params, lr: float = 1e-3, betas=(0.9, 0.999), eps: float = 1e-8):
         params = list(params)
@@ -35,6 +64,10 @@ class FlatAdam(th.optim.Adam):
         self._grad = th.zeros_like(self._flat)
         self._exp_avg = th.zeros_like(self._flat)
         self._exp_avg_sq = th.zeros_like(self._flat)
+        self._denom = th.empty_like(self._flat)
+        self._tiny = th.finfo(self._flat.dtype).tiny
+        self._largest_floored_root = np.sqrt(self._tiny) * (1 + 1e-3)  # with a margin for the division's rounding
+        self._numpy_dtype = th.empty(0, dtype=self._flat.dtype).numpy().dtype
         self._flat_views, self._grad_views = self._views(self._flat), self._views(self._grad)
         self._step = th.tensor(0.0)  # torch keeps one per parameter; here they are one tensor, all equal
         for p, flat, grad, exp_avg, exp_avg_sq in zip(params, self._flat_views, self._grad_views,
@@ -84,9 +117,19 @@ class FlatAdam(th.optim.Adam):
         bias_correction2 = 1 - beta2**step
         step_size = lr / bias_correction1
         bias_correction2_sqrt = bias_correction2**0.5
-        denom = (self._exp_avg_sq.sqrt() / bias_correction2_sqrt).add_(eps)
+        if self.floor_sqrt and self._floor_is_exact(bias_correction2_sqrt, eps):
+            root = th.clamp_min(self._exp_avg_sq, self._tiny, out=self._denom).sqrt_()
+        else:
+            root = self._exp_avg_sq.sqrt()
+        denom = root.div_(bias_correction2_sqrt).add_(eps)
         self._flat.addcdiv_(self._exp_avg, denom, value=-step_size)
         return loss
+
+    def _floor_is_exact(self, bias_correction2_sqrt: float, eps: float) -> bool:
+        """Whether every second moment at or below the smallest normal float gives the denominator eps exactly:
+        sqrt(tiny) / c2, with a margin for the division's rounding, under half the gap from eps to the next float."""
+        largest = self._largest_floored_root / bias_correction2_sqrt
+        return bool(largest < np.spacing(np.array(eps, dtype=self._numpy_dtype)) / 2)
 
     def state_dict(self) -> dict:
         """torch's layout: a step tensor of its own per parameter (here one tensor is shared)."""

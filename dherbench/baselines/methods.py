@@ -239,12 +239,17 @@ def check_overrides(method: Method, algo: AlgoSpec, hyperparameters: dict) -> No
     hyperparameters, settings = learner.split(hyperparameters)
     learner.check(algo, settings)
     algo_overrides, _ = split_replay_options(method, hyperparameters)
-    valid = sorted(init_defaults(algo.cls, _SET_BY_THE_RUN))
+    class_defaults = init_defaults(algo.cls, _SET_BY_THE_RUN)
+    valid = sorted(class_defaults)
     unknown = sorted(set(algo_overrides) - set(valid))
     if unknown:
         raise ValueError(f"unknown hyperparameter {', '.join(unknown)} for algo {algo.name}; choose from "
                          f"{', '.join(valid)}, a learner setting ({', '.join(learner.SETTINGS)}), "
                          f"or replay.NAME for a replay buffer option")
+    defaults = {**class_defaults, **algo.hyperparameters}
+    for name, value in algo_overrides.items():
+        if isinstance(defaults.get(name), bool) and not isinstance(value, bool):
+            raise ValueError(f"{name} is true or false, not {value!r}")
     for name, choice in algo.choices.items():
         if name in algo_overrides and algo_overrides[name] not in choice.values:
             raise ValueError(f"unknown {name} {algo_overrides[name]!r}; choose one of {', '.join(choice.values)}")

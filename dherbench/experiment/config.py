@@ -248,6 +248,7 @@ class StoredRun:
 # (section, key, setting, the default): e.g. DQN's td_loss (after 0.3.0), "huber" as before.
 HASHED_OFF_DEFAULT_ONLY = (
     ("algorithm", "arguments", "td_loss", "huber"),
+    ("algorithm", "arguments", "flush_subnormals", False),  # after 0.4.0; off: the optimiser steps of before
 )
 
 

@@ -6,7 +6,11 @@ results folder: per (task, algorithm, method) where such runs exist, else per
 (task, algorithm), else the fallbacks below; each first from the runs made on
 this machine's CPU type (their config.json records it), since one CPU type runs
 the same work a fifth faster than another (Dy-Reaching's DDPG runs: 27-31
-CPU-minutes on the Intel Xeon, 31-38 on the AMD EPYC of the committed runs).
+CPU-minutes on the Intel Xeon, 31-38 on the AMD EPYC of the committed runs),
+and before that from those among them trained by code of today's speed
+revision (``provenance.SPEED_REVISION``): after a change that makes runs
+cheaper, the plan follows the first faster runs instead of averaging them
+with every slower one before them.
 Wall time is not used: two runs that share a core each take twice the wall
 time for the same CPU time, so wall-time plans overstate the work by whatever
 else was running (epochs stored before ``cpu_s`` was recorded have only wall
@@ -24,7 +28,7 @@ import pyarrow.parquet as pq
 from . import store
 from .config import RunConfig
 from .inventory import safe_state
-from .provenance import cpu_model, recorded_cpu_model
+from .provenance import SPEED_REVISION, cpu_model, recorded_cpu_model, recorded_speed_revision
 from .runner import RunState
 
 # CPU seconds per training episode (its share of the test episodes and checkpoints included) where no
@@ -37,29 +41,38 @@ FALLBACK_S_PER_EPISODE = {"ddpg": 0.30, "td3": 0.30, "sac": 0.30, "dqn": 0.15}
 _SPEED_COLUMNS = ("task", "algo", "method", "episodes", "cpu_s")
 
 
-def speed_keys(task: str, algo: str, method: str, cpu: str | None = None) -> tuple[tuple, ...]:
-    """The keys a run's speed is pooled under, most specific first: (cpu, task, algo, method), (cpu, task, algo)
-    where the CPU type is known, then (task, algo, method), (task, algo)."""
+def speed_keys(task: str, algo: str, method: str, cpu: str | None = None,
+               revision: int | None = None) -> tuple[tuple, ...]:
+    """The keys a run's speed is pooled under, most specific first: (revision, cpu, task, algo, method),
+    (revision, cpu, task, algo) where both the speed revision and the CPU type are known, (cpu, task, algo,
+    method), (cpu, task, algo) where the CPU type is, then (task, algo, method), (task, algo)."""
     pooled = ((task, algo, method), (task, algo))
+    if cpu is None:
+        return pooled
     on = ("cpu", cpu)  # a tuple of its own: no key of one kind can equal a key of the other
-    return pooled if cpu is None else ((on, task, algo, method), (on, task, algo), *pooled)
+    keys = ((on, task, algo, method), (on, task, algo), *pooled)
+    if revision is None:
+        return keys
+    code = ("speed revision", revision)
+    return ((code, on, task, algo, method), (code, on, task, algo), *keys)
 
 
 def add_to_totals(totals: dict[tuple, list[float]], task: str, algo: str, method: str, cpu_s: float,
-                  episodes: float, cpu: str | None = None) -> None:
-    """Pool one measurement, made on CPU type ``cpu`` (None: not recorded), into ``totals`` ([CPU seconds,
-    episodes] per ``speed_keys``)."""
-    for key in speed_keys(task, algo, method, cpu):
+                  episodes: float, cpu: str | None = None, revision: int | None = None) -> None:
+    """Pool one measurement, made on CPU type ``cpu`` (None: not recorded) by code of speed revision
+    ``revision``, into ``totals`` ([CPU seconds, episodes] per ``speed_keys``)."""
+    for key in speed_keys(task, algo, method, cpu, revision):
         totals[key][0] += cpu_s
         totals[key][1] += episodes
 
 
-def _recorded_cpu(folder: Path) -> str | None:
-    """The CPU type a stored run was made on, None where its config.json is unreadable or records none."""
+def _recorded_machine(folder: Path) -> tuple[str | None, int]:
+    """(the CPU type a stored run was made on, None where unreadable or unrecorded; its speed revision)."""
     try:
-        return recorded_cpu_model(store.read_json(folder / store.CONFIG))
+        saved = store.read_json(folder / store.CONFIG)
     except Exception:
-        return None
+        return None, 1
+    return recorded_cpu_model(saved), recorded_speed_revision(saved)
 
 
 def measured_speed(out: str | Path) -> dict[tuple, float]:
@@ -77,19 +90,20 @@ def measured_speed(out: str | Path) -> dict[tuple, float]:
             continue
         episodes, cpu = columns["episodes"], columns["cpu_s"]
         cell = (columns["task"][0], columns["algo"][0], columns["method"][0])
-        cpu_type = _recorded_cpu(metrics.parent)
+        cpu_type, revision = _recorded_machine(metrics.parent)
         for i, seconds in enumerate(cpu):
             if seconds is None or episodes[i] is None:
                 continue
             n = episodes[i] - (episodes[i - 1] if i > 0 and episodes[i - 1] is not None else 0)
-            add_to_totals(totals, *cell, float(seconds), float(n), cpu_type)
+            add_to_totals(totals, *cell, float(seconds), float(n), cpu_type, revision)
     return {k: s / n for k, (s, n) in totals.items() if n > 0}
 
 
-def seconds_per_episode(speed: dict[tuple, float], config: RunConfig, cpu: str | None = None) -> float:
-    """The most specific measured speed for this run on CPU type ``cpu`` (None: any), else the algorithm's
-    fallback."""
-    for key in speed_keys(config.task, config.algo, config.method, cpu):
+def seconds_per_episode(speed: dict[tuple, float], config: RunConfig, cpu: str | None = None,
+                        revision: int = SPEED_REVISION) -> float:
+    """The most specific measured speed for this run on CPU type ``cpu`` (None: any) by code of speed revision
+    ``revision`` (today's), else the algorithm's fallback."""
+    for key in speed_keys(config.task, config.algo, config.method, cpu, revision):
         if key in speed:
             return speed[key]
     return FALLBACK_S_PER_EPISODE[config.algo]
@@ -112,7 +126,7 @@ def plan_runs(configs: list[RunConfig], out: str | Path) -> tuple[list[RunState]
     """``plan`` with the CPU seconds left per run (what a --dry-run lists beside each run), not only their sum."""
     states = [safe_state(c, out) for c in configs]
     speed, cpu = measured_speed(out), cpu_model()
-    costs = [cpu_seconds_left([c], [c.epochs if s.state == "done" else s.epochs_done], speed, cpu)
+    costs = [cpu_seconds_left([c], [c.epochs if s.state == "done" else s.resumable], speed, cpu)
              for c, s in zip(configs, states)]
     return states, Counter(s.state for s in states), costs
 
@@ -140,7 +154,7 @@ class Pace:
 
     def _epochs_done(self, states: list[RunState], succeeded: set[str]) -> list[int]:
         return [c.epochs if c.run_id in succeeded else
-                0 if c.run_id in self.forced and s.state == "done" else s.epochs_done  # forced: not restarted yet
+                0 if c.run_id in self.forced and s.state == "done" else s.resumable  # forced: not restarted yet
                 for c, s in zip(self.configs, states)]
 
     def minutes_left(self, finished: dict[str, str]) -> tuple[float, bool]:

@@ -16,6 +16,12 @@ from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
+# The training code's speed revision, recorded with every run: bumped by a change after which the same run
+# costs markedly less (or more) CPU, so that the plan reads its speed from runs trained as the next ones will
+# be (``plan.speed_keys``). 1: every run stored before it was recorded; 2: ``FlatAdam.floor_sqrt`` (the late
+# epochs no longer slow down on Adam's square root of zero and subnormal moments).
+SPEED_REVISION = 2
+
 PACKAGES = ("dherbench", "stable-baselines3", "torch", "gymnasium", "gymnasium-robotics", "mujoco", "numpy",
             "scipy")
 
@@ -54,6 +60,13 @@ def recorded_cpu_model(saved: dict) -> str | None:
     return model if isinstance(model, str) else None
 
 
+def recorded_speed_revision(saved: dict) -> int:
+    """The speed revision a stored run's config.json records (``SPEED_REVISION``); 1 where it records none."""
+    record = saved.get("provenance") if isinstance(saved, dict) else None
+    revision = record.get("speed_revision") if isinstance(record, dict) else None
+    return revision if isinstance(revision, int) and not isinstance(revision, bool) else 1
+
+
 @lru_cache(maxsize=1)
 def cpu_model() -> str | None:
     """The CPU's model name: Linux's /proc/cpuinfo, the platform's processor name elsewhere (no torch import:
@@ -89,6 +102,7 @@ def provenance() -> dict:
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "cpu": cpu(),
+        "speed_revision": SPEED_REVISION,
         "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         **_git(),
     }

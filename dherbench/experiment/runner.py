@@ -30,6 +30,9 @@ class RunState:
     epochs: int
     cpu_s: float
     detail: str = ""
+    # epochs a resume keeps: the stored ones where a checkpoint holds them, none without one (a run whose
+    # checkpoint was lost, e.g. with the machine it trained on, trains again from epoch 0)
+    resumable: int = 0
 
 
 def _lock(folder: Path) -> FileLock:
@@ -52,17 +55,19 @@ def run_state(config: RunConfig | StoredRun, out: str | Path) -> RunState:
         except Exception as error:  # a truncated or foreign file: report it, leave it in place
             return RunState(config.run_id, "corrupt", 0, config.epochs, 0.0,
                             f"{metrics}: unreadable ({type(error).__name__})")
-    if rows >= config.epochs and not (folder / CHECKPOINT).exists():
+    has_checkpoint = (folder / CHECKPOINT).exists()
+    if rows >= config.epochs and not has_checkpoint:
         state = "done"
     elif _is_locked(folder):
         state = "running"
     elif (folder / FAILED).exists():
         state, detail = "failed", json.loads((folder / FAILED).read_text()).get("error", "")
-    elif rows > 0 or (folder / CHECKPOINT).exists():
+    elif rows > 0 or has_checkpoint:
         state = "partial"
     else:
         state = "missing"
-    return RunState(config.run_id, state, rows, config.epochs, cpu, detail)
+    resumable = rows if state == "done" or has_checkpoint else 0
+    return RunState(config.run_id, state, rows, config.epochs, cpu, detail, resumable)
 
 
 def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None, stop_after: int | None = None) -> dict:

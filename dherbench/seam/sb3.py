@@ -14,9 +14,11 @@ import warnings
 import numpy as np
 import stable_baselines3
 from stable_baselines3 import DQN, HerReplayBuffer
+from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.her.goal_selection_strategy import KEY_TO_GOAL_STRATEGY, GoalSelectionStrategy
 
 from . import check, missing_attribute
 
@@ -111,6 +113,35 @@ def silent_logger() -> Logger:
 
 
 # the HER buffer --------------------------------------------------------------------------------------------
+def init_her_buffer_without_infos(buffer: HerReplayBuffer, buffer_size: int, observation_space, action_space, env,
+                                  device, n_envs: int, optimize_memory_usage: bool, handle_timeout_termination: bool,
+                                  n_sampled_goal: int, goal_selection_strategy) -> None:
+    """``HerReplayBuffer.__init__`` (``copy_info_dict=False``) less its info-dict array, ``buffer.infos``.
+
+    SB3 builds that array before it knows whether anything reads it: one dict per
+    row and env, 2e6 dicts for a 1e6-row run (most of a second, ~90 MB), which a
+    buffer that copies no info dicts then throws away. Everything else is set as
+    SB3 2.9's constructor sets it (``tests/test_seam.py`` holds the two equal,
+    attribute by attribute); the caller sets ``infos``.
+    """
+    DictReplayBuffer.__init__(buffer, buffer_size, observation_space, action_space, device=device, n_envs=n_envs,
+                              optimize_memory_usage=optimize_memory_usage,
+                              handle_timeout_termination=handle_timeout_termination)
+    buffer.env = env
+    buffer.copy_info_dict = False
+    if isinstance(goal_selection_strategy, str):
+        goal_selection_strategy = KEY_TO_GOAL_STRATEGY[goal_selection_strategy.lower()]
+    if not isinstance(goal_selection_strategy, GoalSelectionStrategy):
+        raise ValueError(f"invalid goal selection strategy {goal_selection_strategy!r}; choose one of "
+                         f"{', '.join(KEY_TO_GOAL_STRATEGY)}")
+    buffer.goal_selection_strategy = goal_selection_strategy
+    buffer.n_sampled_goal = n_sampled_goal
+    buffer.her_ratio = 1 - (1.0 / (n_sampled_goal + 1))
+    buffer.ep_start = np.zeros((buffer.buffer_size, buffer.n_envs), dtype=np.int64)
+    buffer.ep_length = np.zeros((buffer.buffer_size, buffer.n_envs), dtype=np.int64)
+    buffer._current_ep_start = np.zeros(buffer.n_envs, dtype=np.int64)
+
+
 def current_episode_starts(buffer: HerReplayBuffer):
     """Row where each env's episode in progress began."""
     return _get(buffer, "_current_ep_start")

@@ -44,6 +44,9 @@ with the zoo's loop, so it does not reproduce:
   ``--eval-episodes``) counts the last step's ``is_success`` instead;
 - the initial-goal view (``--hp goal_view=initial``): entries run the live
   goal, dherbench's default;
+- ``flush_subnormals`` (off by default, an option of every dherbench algorithm
+  class): SB3's classes have no such argument, so entries run without it, as
+  dherbench's default does;
 - seeds: the zoo's ``--seed`` seeds SB3 and the envs its own way, and the
   buffer's own generator (DHER's match index) takes its default, so no zoo run
   repeats a stored run's numbers.
