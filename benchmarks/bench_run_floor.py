@@ -49,17 +49,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
-import pyarrow.parquet as pq  # noqa: E402
 import torch as th  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_training import PhaseTimer, plain_torch_update  # noqa: E402
 
 VARIANTS = {"before": (False, False), "default": (True, False), "flushed": (True, True)}  # (floor_sqrt, flush)
-
-
-def stored_rows(results: Path, run_id: str) -> list[dict]:
-    return pq.read_table(results / "runs" / run_id / "metrics.parquet").to_pylist()
 
 
 def same_bits(row: dict, stored: dict) -> bool:
@@ -156,15 +151,15 @@ def floor(saved: dict, rounds: int) -> float:
 
 
 def load(folder: Path, epochs: list[int], results: Path) -> dict:
-    """One run's checkpoint folder: its config.json, the stored rows, and the checkpoints' bytes (each unpickled
-    afresh for every use: an epoch mutates it)."""
-    from dherbench.experiment.provenance import cpu
-    from dherbench.experiment.verify import cpu_note
+    """One run's checkpoint folder: its config.json, the stored rows (read and checked as ``dherbench verify``
+    does), and the checkpoints' bytes (each unpickled afresh for every use: an epoch mutates it)."""
+    from dherbench.experiment import verify
 
     saved = json.loads((folder / "config.json").read_text())
+    target = verify.load(results / "runs" / saved["run_id"])
     states = {None: None, **{n: (folder / f"epoch{n}.pkl").read_bytes() for n in epochs}}
-    return {"saved": saved, "stored": stored_rows(results, saved["run_id"]), "states": states,
-            "same_cpu": cpu_note(saved, cpu()) is None, "best": {}, "floors": []}
+    return {"saved": saved, "stored": list(target.rows), "states": states,
+            "same_cpu": target.expected_identical, "best": {}, "floors": []}
 
 
 def floor_key(saved: dict) -> str:

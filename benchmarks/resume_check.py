@@ -6,7 +6,8 @@ while it trained, or left by ``dherbench train ... --stop-after N+1``) goes into
 scratch results folder, the run is rebuilt from its config.json under its own id
 (``RunConfig.reproducing``) and ``train`` resumes it, writing a checkpoint after
 every epoch as any run does. Every metrics row is then compared with the stored
-run's, timing columns aside. Nothing under ``--results`` is written.
+run's, timing columns aside, as ``dherbench verify`` compares them
+(``verify.load``, ``verify.Verdict``). Nothing under ``--results`` is written.
 
     MUJOCO_GL=egl python benchmarks/resume_check.py CHECKPOINTS EPOCH [--results results]
 
@@ -21,12 +22,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import pyarrow.parquet as pq
-
-from dherbench.experiment import store
-from dherbench.experiment.config import RunConfig
+from dherbench.experiment import store, verify
 from dherbench.experiment.train import train
-from dherbench.experiment.verify import compare
 
 
 def main() -> None:
@@ -35,19 +32,19 @@ def main() -> None:
     parser.add_argument("epoch", type=int, help="the checkpoint's epoch (training resumes at the next)")
     parser.add_argument("--results", type=Path, default=Path("results"))
     args = parser.parse_args()
-    saved = json.loads((args.checkpoints / "config.json").read_text())
-    config = RunConfig.reproducing(saved)
-    stored = pq.read_table(args.results / "runs" / config.run_id / "metrics.parquet").to_pylist()
+    run_id = json.loads((args.checkpoints / store.CONFIG).read_text())["run_id"]
+    target = verify.load(args.results / "runs" / run_id)  # as `dherbench verify` reads and checks it
+    config = verify.request(target)
     with tempfile.TemporaryDirectory() as tmp:
         folder = store.run_dir(tmp, config.run_id)
         folder.mkdir(parents=True, exist_ok=True)
         shutil.copy(args.checkpoints / f"epoch{args.epoch}.pkl", folder / store.CHECKPOINT)
         rows = train(config, out=tmp)
-    differences, _ = compare(stored, rows)  # as `dherbench verify` compares a retrain with its stored run
-    verdict = (f"all {len(rows)} rows identical to the stored ones" if not differences else
-               "differing: " + ", ".join(f"{d.column} from epoch {d.epoch}" for d in differences))
+    differences, unstored = verify.compare(list(target.rows), rows)
+    verdict = verify.Verdict(target, len(rows), tuple(differences), tuple(unstored))
     print(f"run {config.run_id}: resumed after epoch {args.epoch}, epochs {args.epoch + 1}-{rows[-1]['epoch']} "
-          f"trained by today's code; {verdict}")
+          f"trained by today's code; all {len(rows)} rows against the stored ones: {verdict.result()}",
+          *verdict.lines(), sep="\n  ")
 
 
 if __name__ == "__main__":

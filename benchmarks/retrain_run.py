@@ -6,8 +6,10 @@ stored one, timing columns aside), plus what verify throws away: each epoch's
 epochs (``--keep 29,48 --keep-to DIR``: the ``epochN.pkl`` files and
 config.json that ``bench_run_floor.py`` and ``resume_check.py`` read). The run
 trains under its own id (``RunConfig.reproducing``) in a scratch folder;
-nothing under ``--results`` is written. A run made on another CPU type trains
-all the same (its cost is real) but its bits are reported as not comparable.
+nothing under ``--results`` is written. The stored run is read, and its
+verdict worded, as ``dherbench verify`` does (``verify.load``, ``verify.Verdict``):
+a run made on another CPU type trains all the same (its cost is real), and its
+differences are reported as not expected to match.
 
     MUJOCO_GL=egl python benchmarks/retrain_run.py RUN_ID [--keep 29,48 --keep-to DIR] [--csv FILE]
 
@@ -19,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import os
 import shutil
 import tempfile
@@ -28,13 +29,8 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import pyarrow.parquet as pq  # noqa: E402
-
-from dherbench.experiment import store  # noqa: E402
-from dherbench.experiment.config import RunConfig  # noqa: E402
-from dherbench.experiment.provenance import cpu  # noqa: E402
+from dherbench.experiment import store, verify  # noqa: E402
 from dherbench.experiment.train import train  # noqa: E402
-from dherbench.experiment.verify import compare, cpu_note  # noqa: E402
 
 
 def growth(cpu: list[float]) -> float:
@@ -53,14 +49,11 @@ def main() -> None:
     keep = {int(e) for e in args.keep.split(",") if e}
     if keep and args.keep_to is None:
         parser.error("--keep needs --keep-to")
-    stored_folder = args.results / "runs" / args.run_id
-    saved = json.loads((stored_folder / store.CONFIG).read_text())
-    config = RunConfig.reproducing(saved)
-    stored = pq.read_table(stored_folder / store.METRICS).to_pylist()
-    same_cpu = cpu_note(saved, cpu()) is None  # as `dherbench verify` decides it: CPU model and torch kernels
+    target = verify.load(args.results / "runs" / args.run_id)  # as `dherbench verify` reads and checks it
+    config, stored = verify.request(target), target.rows
     if keep:
         args.keep_to.mkdir(parents=True, exist_ok=True)
-        shutil.copy(stored_folder / store.CONFIG, args.keep_to / store.CONFIG)
+        shutil.copy(target.folder / store.CONFIG, args.keep_to / store.CONFIG)
     with tempfile.TemporaryDirectory() as tmp:
         folder = store.run_dir(tmp, config.run_id)
 
@@ -71,13 +64,8 @@ def main() -> None:
                 shutil.copy(folder / store.CHECKPOINT, args.keep_to / f"epoch{row['epoch']}.pkl")
 
         rows = train(config, out=tmp, resume=False, on_epoch=keep_checkpoint)
-    differences, _ = compare(stored, rows)
-    if not same_cpu:
-        verdict = "made on another CPU type: bits not comparable"
-    elif differences:
-        verdict = "differing: " + ", ".join(f"{d.column} from epoch {d.epoch}" for d in differences)
-    else:
-        verdict = f"all {len(rows)} rows identical to the stored ones"
+    differences, unstored = verify.compare(list(stored), rows)
+    verdict = verify.Verdict(target, len(rows), tuple(differences), tuple(unstored))
     ours, theirs = [r["cpu_s"] for r in rows], [r["cpu_s"] for r in stored]
     if args.csv:
         with args.csv.open("w", newline="") as f:
@@ -85,7 +73,8 @@ def main() -> None:
             writer.writerow(["epoch", "stored_cpu_s", "retrained_cpu_s"])
             writer.writerows([r["epoch"], s, o] for r, s, o in zip(rows, theirs, ours))
     worst = max(ours) / ours[0]
-    print(f"run {config.run_id} ({config.task} {config.method} seed {config.seed}): {verdict}")
+    print(f"run {config.run_id} ({config.task} {config.method} seed {config.seed}), {len(rows)} epochs: "
+          f"{verdict.result()}", *verdict.lines(), sep="\n  ")
     print(f"  CPU-min: retrained {sum(ours) / 60:.1f}, stored {sum(theirs) / 60:.1f}; last 5 / first 5 epochs: "
           f"retrained {growth(ours):.2f}, stored {growth(theirs):.2f}; slowest epoch / first: {worst:.2f}")
 
