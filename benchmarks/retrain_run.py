@@ -13,7 +13,7 @@ differences are reported as not expected to match.
 
     MUJOCO_GL=egl python benchmarks/retrain_run.py RUN_ID [--keep 29,48 --keep-to DIR] [--csv FILE]
 
-The growth figure is the one the issue names: ``cpu_s`` of the last 5 epochs
+The growth figure: ``cpu_s`` of the last 5 epochs
 over the first 5, and each epoch over the first.
 """
 

@@ -61,7 +61,7 @@ def sb3_replay(method: str, env: Any, *, seed: int | None = None, **options: Any
         from it, as ``dherbench train`` does; None takes those defaults.
     :param seed: the buffer's own random stream (DHER's match sampling); None: fresh.
     :param options: the buffer's own options, e.g. ``future_p=0.5`` for DHER or
-        ``n_sampled_goal=8`` for HER; they override the paper's defaults.
+        ``n_sampled_goal=8`` for HER; they override the defaults (the companion code's values).
     :returns: ``{"replay_buffer_class": ..., "replay_buffer_kwargs": {...}}``, to
         pass as ``DDPG("MultiInputPolicy", env, **dherbench.sb3_replay("dher", env))``.
     """

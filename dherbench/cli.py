@@ -1,10 +1,14 @@
-"""The `dherbench` command line: thin wrappers, one library call per command."""
+"""The `dherbench` command line: thin wrappers, one library call per command.
+
+It reads top down: the plumbing every command shares, then the commands in the order ``dherbench --help``
+lists them, each group after the helpers it uses. What a command prints is built by the library (``Status``,
+``Verdict``, ``LaunchOptions`` are checked and worded there); here it is only laid out.
+"""
 
 from __future__ import annotations
 
 import os
 import textwrap
-import time
 from pathlib import Path
 from typing import Annotated
 
@@ -15,11 +19,12 @@ from rich.table import Table
 from . import __version__
 from .experiment import store
 from .baselines.methods import ALGOS, METHODS
+from .checks import check_integer
 from .environments import TASKS
 from .experiment.grid import available_grids
 from .experiment.interrupt import sigterm_as_interrupt
 from .experiment.verify import DEFAULT_EPOCHS as VERIFY_EPOCHS
-from .textout import keep_words_whole_in_help, pack, to_json
+from .textout import cpu_hours, keep_words_whole_in_help, pack, to_json
 
 # Plain click help (no rich panels): at 80 columns and in a pipe it wraps instead of cutting option names.
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
@@ -32,8 +37,45 @@ SMOKE_RESULTS = Path("results-smoke")  # --smoke runs, kept apart so they never 
 RESULTS_HELP = "results folder [default: results, or results-smoke with --smoke]"
 
 
+# --- what every command shares --------------------------------------------------------------------------------
+
+
 def _results(results: Path | None, smoke: bool = False) -> Path:
     return results if results is not None else SMOKE_RESULTS if smoke else DEFAULT_RESULTS
+
+
+def _say(line: str) -> None:
+    """A line as it is: no rich markup, no highlighting (run ids, paths and brackets print unchanged)."""
+    console.print(line, markup=False, highlight=False)
+
+
+def _fail(message: str) -> None:
+    """A one-line error on stderr and exit status 2; nothing stored is touched."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(2)
+
+
+def _fail_output(error: OSError, what: str) -> None:
+    """An output problem (read-only, a file in the way, a full disk) in one line; stored runs are untouched."""
+    reason = error.strerror or str(error)
+    if isinstance(error, (FileExistsError, NotADirectoryError)):
+        reason = "a file is in the way where a folder should be"
+    where = f" to {error.filename}" if error.filename else ""
+    _fail(f"cannot write {what}{where}: {reason}")
+
+
+def _print_table(table: Table) -> None:
+    """A terminal gets its own width; a pipe or a log the table's whole width, never an ellipsis."""
+    natural = console.measure(table, options=console.options.update_width(10_000)).maximum
+    (console if console.is_terminal else Console(width=natural)).print(table)
+
+
+def _print_figures(drawn) -> None:
+    """A line per figure and its state, then what it lacks; "no data" alone says that every cell is missing."""
+    for figure in drawn:
+        _say(f"fig {figure.id}: {figure.path} ({figure.state or 'complete'})")
+        for line in ([] if figure.empty else figure.missing) + figure.notes:
+            console.print(f"  {line}", style="yellow", markup=False, highlight=False)
 
 
 def _print_version(value: bool) -> None:
@@ -48,6 +90,9 @@ def _root(
                                  help="print dherbench's version and exit"),
 ) -> None:
     """Reproduce DHER (Fang et al., ICLR 2019) on a current stack."""
+
+
+# --- what there is: envs, algos -------------------------------------------------------------------------------
 
 
 @app.command(short_help="the four tasks, their parameters and defaults")
@@ -106,10 +151,7 @@ def algos(as_json: bool = typer.Option(False, "--json", help="machine-readable o
                                      break_on_hyphens=False))
 
 
-def _fail(message: str) -> None:
-    """A one-line error on stderr and exit status 2; nothing stored is touched."""
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(2)
+# --- one run: train -------------------------------------------------------------------------------------------
 
 
 _BOOLEANS = {"true": True, "false": False}  # --hp/--env values spelled as in a grid's TOML
@@ -131,6 +173,87 @@ def _parse_overrides(items: list[str] | None, what: str) -> tuple:
             value = raw
         pairs.append((name.strip(), value))
     return tuple(sorted(pairs))
+
+
+def _epoch_line(row: dict, method: str) -> str:
+    """An epoch's metrics row in one line: what every method has, plus DHER's own columns for DHER."""
+    line = (f"epoch {row['epoch']:3d}  test success {row['test_success_rate']:.3f}  "
+            f"train success {row['train_success_rate']:.3f}  final dist {row['test_final_distance']:.3f}  ")
+    if METHODS[method].replay == "dher":  # the other buffers report no matches: their columns hold zeros
+        line += f"dher matches {row['dher_matches']}  assembled {row['dher_assembled_fraction']:.2f}  "
+    return line + f"{row['epoch_env_steps'] / row['wall_s']:.0f} steps/s"
+
+
+def _resume_epoch(config, out: Path) -> int:
+    """The epoch the same command resumes from: what resume itself reads (the checkpoint, not the metrics)."""
+    from .experiment.checkpoint import resume_epoch
+
+    return resume_epoch(store.run_dir(out, config.run_id))
+
+
+def _say_resuming(config, out: Path, force: bool) -> None:
+    """Where an interrupted run picks up, before its bar starts; nothing for a run that starts from epoch 0."""
+    from .experiment.runner import safe_state
+
+    if safe_state(config, out).state == "partial" and not force:
+        try:
+            first = _resume_epoch(config, out)
+        except Exception:  # an unreadable checkpoint: the run fails below and records why
+            first = None
+        if first is not None:
+            console.print(f"resuming from epoch {first} ({first} of {config.epochs} epochs already done)")
+
+
+def _say_train_interrupted(config, out: Path, code: int) -> None:
+    """One line on what the interruption left, then exit 130 (Ctrl-C) or 143 (SIGTERM), as a shell would."""
+    from .experiment.runner import safe_state
+
+    first = _resume_epoch(config, out)
+    if first:
+        typer.echo(f"interrupted: run {config.run_id} is resumable, {first} of {config.epochs} epochs "
+                   f"stored; the same command resumes it from epoch {first}", err=True)
+    elif safe_state(config, out).state == "done":  # stopped while the finished run dropped its checkpoint
+        typer.echo(f"interrupted: run {config.run_id} had finished; the same command has nothing left to do",
+                   err=True)
+    else:
+        typer.echo(f"interrupted: run {config.run_id} finished no epoch yet; the same command starts it again",
+                   err=True)
+    raise typer.Exit(code)
+
+
+def _train_with_bar(config, out: Path, force: bool, stop_after: int | None, last: int) -> dict:
+    """``run_one`` under a progress bar of its ``last`` epochs, a line per finished epoch above it."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from .experiment.runner import run_one
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
+        job = bar.add_task("training", total=last)
+
+        def report(row: dict) -> None:
+            bar.console.print(_epoch_line(row, config.method), markup=False, highlight=False)
+            bar.advance(job)
+
+        try:
+            with sigterm_as_interrupt():
+                return run_one(config.to_dict(), str(out), force=force, on_epoch=report, stop_after=stop_after)
+        except KeyboardInterrupt as interrupt:
+            bar.stop()
+            _say_train_interrupted(config, out, getattr(interrupt, "exit_code", 130))
+
+
+def _say_trained(config, result: dict, last: int, out: Path) -> None:
+    """What the run's training came to; exit status 1 where it failed."""
+    if result["status"] == "skipped":
+        console.print("already finished; nothing to do (--force retrains it)")
+    elif result["status"] == "done" and last < config.epochs:
+        console.print(f"stopped after epoch {last - 1} as asked: run {config.run_id} is resumable; the same command "
+                      "without --stop-after trains the rest")
+    elif result["status"] != "done":
+        console.print(f"[red]{result['status']}[/red]: {result['error']} "
+                      f"(traceback in {out}/runs/{config.run_id}/failed.json)" if result["error"] else result["status"])
+        raise typer.Exit(1)
 
 
 @app.command(short_help="train one run (or resume it)")
@@ -156,12 +279,8 @@ def train(
 ) -> None:
     """Train one run (resuming it if it was interrupted); writes <results>/runs/<run_id>/."""
     from .experiment.config import RunConfig
-    from .experiment.inventory import safe_state
     from .experiment.plan import check_writable
     from .experiment.preflight import check_buildable
-    from .experiment.runner import run_one
-
-    out = results
 
     try:
         config = RunConfig(
@@ -169,100 +288,25 @@ def train(
             episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
             hyperparameters=_parse_overrides(hp, "hyperparameter"), env_kwargs=_parse_overrides(env, "task"),
         ).resolved()
-        if stop_after is not None and stop_after < 1:
-            raise ValueError(f"--stop-after must be an integer >= 1, got {stop_after}")
-        check_writable(out)
+        if stop_after is not None:
+            check_integer("--stop-after", stop_after)
+        check_writable(results)
         check_buildable([config])
     except ValueError as error:
         _fail(str(error))
     last = config.epochs if stop_after is None else min(stop_after, config.epochs)
     console.print(f"run {config.run_id}: {config.task} / {config.method} ({config.algo}), velocity "
-                  f"{config.velocity}, seed {config.seed}, {config.epochs} epochs -> {out}/runs/{config.run_id}")
-    if safe_state(config, out).state == "partial" and not force:
-        try:
-            first = _resume_epoch(config, out)
-        except Exception:  # an unreadable checkpoint: the run fails below and records why
-            first = None
-        if first is not None:
-            console.print(f"resuming from epoch {first} ({first} of {config.epochs} epochs already done)")
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} epochs"),
-                  TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
-        job = bar.add_task("training", total=last)
-
-        def report(row: dict) -> None:
-            bar.console.print(_epoch_line(row, config.method), markup=False, highlight=False)
-            bar.advance(job)
-
-        try:
-            with sigterm_as_interrupt():
-                result = run_one(config.to_dict(), str(out), force=force, on_epoch=report, stop_after=stop_after)
-        except KeyboardInterrupt as interrupt:
-            bar.stop()
-            _say_train_interrupted(config, out, getattr(interrupt, "exit_code", 130))
-    if result["status"] == "skipped":
-        console.print("already finished; nothing to do (--force retrains it)")
-    elif result["status"] == "done" and last < config.epochs:
-        console.print(f"stopped after epoch {last - 1} as asked: run {config.run_id} is resumable; the same command "
-                      "without --stop-after trains the rest")
-    elif result["status"] != "done":
-        console.print(f"[red]{result['status']}[/red]: {result['error']} "
-                      f"(traceback in {out}/runs/{config.run_id}/failed.json)" if result["error"] else result["status"])
-        raise typer.Exit(1)
+                  f"{config.velocity}, seed {config.seed}, {config.epochs} epochs -> {results}/runs/{config.run_id}")
+    _say_resuming(config, results, force)
+    result = _train_with_bar(config, results, force, stop_after, last)
+    _say_trained(config, result, last, results)
 
 
-def _epoch_line(row: dict, method: str) -> str:
-    """An epoch's metrics row in one line: what every method has, plus DHER's own columns for DHER."""
-    line = (f"epoch {row['epoch']:3d}  test success {row['test_success_rate']:.3f}  "
-            f"train success {row['train_success_rate']:.3f}  final dist {row['test_final_distance']:.3f}  ")
-    if METHODS[method].replay == "dher":  # the other buffers report no matches: their columns hold zeros
-        line += f"dher matches {row['dher_matches']}  assembled {row['dher_assembled_fraction']:.2f}  "
-    return line + f"{row['epoch_env_steps'] / row['wall_s']:.0f} steps/s"
+# --- a grid's runs: run, sweep, status ------------------------------------------------------------------------
 
 
-def _resume_epoch(config, out: Path) -> int:
-    """The epoch the same command resumes from: what resume itself reads (the checkpoint, not the metrics)."""
-    from .experiment.checkpoint import resume_epoch
-
-    return resume_epoch(store.run_dir(out, config.run_id))
-
-
-def _say_train_interrupted(config, out: Path, code: int) -> None:
-    """One line on what the interruption left, then exit 130 (Ctrl-C) or 143 (SIGTERM), as a shell would."""
-    from .experiment.inventory import safe_state
-
-    first = _resume_epoch(config, out)
-    if first:
-        typer.echo(f"interrupted: run {config.run_id} is resumable, {first} of {config.epochs} epochs "
-                   f"stored; the same command resumes it from epoch {first}", err=True)
-    elif safe_state(config, out).state == "done":  # stopped while the finished run dropped its checkpoint
-        typer.echo(f"interrupted: run {config.run_id} had finished; the same command has nothing left to do",
-                   err=True)
-    else:
-        typer.echo(f"interrupted: run {config.run_id} finished no epoch yet; the same command starts it again",
-                   err=True)
-    raise typer.Exit(code)
-
-
-def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
-    """The grid and its (cell, run) pairs, resolved with the training stack (as `run` launches them)."""
-    from .experiment.grid import expand_cells
-
-    return _expanded(grid_name, expand_cells, seeds, epochs, smoke)
-
-
-def _readings(grid, cells) -> dict[str, str]:
-    """run_id -> which of its method's cells the run is, as the figures' legends say it ("as published, goal at
-    reset"; "" where the method has one cell): two runs of one task, method, velocity and seed are told apart."""
-    return {run.run_id: grid.reading(cell.method, cell.variant) for cell, run in cells}
-
-
-def _grid_cells(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
-    """The grid and its (cell, run) pairs, the ids from an earlier resolution where one is recorded (no torch)."""
-    from .experiment.run_ids import expand_recorded_cells
-
-    return _expanded(grid_name, expand_recorded_cells, seeds, epochs, smoke)
+def _grid_name(grid, smoke: bool) -> str:
+    return grid.name + (" (smoke)" if smoke else "")
 
 
 def _expanded(grid_name: str, expansion, seeds: int | None, epochs: int | None, smoke: bool):
@@ -277,88 +321,46 @@ def _expanded(grid_name: str, expansion, seeds: int | None, epochs: int | None, 
     return grid, found, skipped
 
 
+def _grid_runs(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+    """The grid and its (cell, run) pairs, resolved with the training stack (as `run` launches them)."""
+    from .experiment.grid import expand_cells
+
+    return _expanded(grid_name, expand_cells, seeds, epochs, smoke)
+
+
+def _grid_cells(grid_name: str, seeds: int | None, epochs: int | None, smoke: bool):
+    """The grid and its (cell, run) pairs, the ids from an earlier resolution where one is recorded (no torch)."""
+    from .experiment.run_ids import expand_recorded_cells
+
+    return _expanded(grid_name, expand_recorded_cells, seeds, epochs, smoke)
+
+
+def _readings(grid, cells) -> dict[str, str]:
+    """run_id -> which of its method's cells the run is, as the figures' legends say it ("as published, goal at
+    reset"; "" where the method has one cell): two runs of one task, method, velocity and seed are told apart."""
+    return {run.run_id: grid.reading(cell.method, cell.variant) for cell, run in cells}
+
+
+def _launch_options(jobs: int | None, launcher: str, address: str | None, force: bool):
+    """The launch options, a bad one a one-line error."""
+    from .experiment.launchers import LaunchOptions
+
+    try:
+        return LaunchOptions(jobs=jobs, launcher=launcher, force=force, ray_address=address)
+    except ValueError as error:
+        _fail(str(error))
+
+
 def _print_plan(runs, states, costs, force: bool, readings: dict[str, str]) -> None:
     """--dry-run: each run not yet done (every run with --force), in launch order, with its cell, its state and
     the CPU time it has left."""
+    from .progress import cell_name
+
     for run, state, cost in zip(runs, states, costs):
         if force or state.state != "done":
             lost = " (no checkpoint: trains again from epoch 0)" if state.resumable < state.epochs_done else ""
-            console.print(f"  {run.run_id}  {_cell_name(run, readings)}  {state.state} {state.epochs_done}/"
-                          f"{run.epochs}{lost}  about {cost / 60:.0f} CPU-min", markup=False, highlight=False)
-
-
-def _method_name(config, readings: dict[str, str]) -> str:
-    """The method, and which of its cells where the grid runs it in several: "her (as published, ...)"."""
-    reading = readings.get(config.run_id, "")
-    return f"{config.method} ({reading})" if reading else config.method
-
-
-def _cell_name(config, readings: dict[str, str]) -> str:
-    """A run's cell in one line: "dy-circling her (as published, goal at reset) v=0.011 seed 1"."""
-    return f"{config.task} {_method_name(config, readings)} v={config.velocity:g} seed {config.seed}"
-
-
-def _hours(seconds: float) -> str:
-    return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
-
-
-def _execute(grid, smoke: bool, cells, skipped, results: Path | None, jobs: int | None, launcher: str,
-             dry_run: bool, force: bool, address: str | None) -> None:
-    """The body shared by `run` and `sweep`: plan, then launch what is missing of ``cells`` ((cell, run) pairs)."""
-    from .experiment.interrupt import Interrupted, WorkerLost
-    from .experiment.launchers import LAUNCHERS, check_ray_address, check_slurm, launch
-    from .experiment.plan import check_writable, plan_runs
-    from .experiment.preflight import check_buildable
-
-    runs = [run for _, run in cells]
-    name, out = grid.name + (" (smoke)" if smoke else ""), _results(results, smoke)
-    try:
-        if launcher not in LAUNCHERS:
-            raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
-        if jobs is not None and jobs < 1:
-            raise ValueError(f"jobs must be an integer >= 1, got {jobs}")
-        if launcher == "slurm":
-            check_slurm(None)
-        if launcher == "ray" and address and not dry_run:
-            check_ray_address(address)
-        check_writable(out)
-    except ValueError as error:
-        _fail(str(error))
-    states, counts, costs = plan_runs(runs, out)
-    left = sum(costs)
-    for line in skipped:
-        console.print(f"[yellow]skipped[/yellow] {line}")
-    todo = [r for r, s in zip(runs, states) if force or s.state not in ("done", "running")]
-    summary = ", ".join(f"{n} {state}" for state, n in sorted(counts.items()))
-    console.print(f"{name}: {len(runs)} runs ({summary}); {len(todo)} to run; about {_hours(left)} left "
-                  f"-> {out}")
-    corrupt = [s for s in states if s.state == "corrupt"]
-    for s in corrupt:
-        console.print(f"[red]corrupt[/red] {s.detail} (left in place; --force retrains it)")
-    if dry_run:
-        _print_plan(runs, states, costs, force, _readings(grid, cells))
-    if dry_run or not todo:
-        return
-    try:
-        check_buildable(todo)
-    except ValueError as error:
-        _fail(str(error))
-    jobs = jobs or os.cpu_count() or 1
-    progress = _Progress(name, todo, out, jobs, _readings(grid, cells))
-    try:
-        with progress:
-            results = launch(todo, out, jobs, launcher, force=force, ray_address=address, on_update=progress.update)
-    except ValueError as error:
-        _fail(str(error))
-    except (Interrupted, WorkerLost) as stopped:
-        _say_grid_interrupted(name, todo, out, stopped)
-    failed = [r for r in results if r["status"] in ("failed", "corrupt")]
-    console.print()
-    for r in failed:
-        console.print(f"[red]{r['status']}[/red] {r['run_id']}: {r['error']}")
-    console.print(f"{name}: {len(results) - len(failed)} of {len(results)} runs finished; {len(failed)} failed")
-    if failed:
-        raise typer.Exit(min(len(failed), 125))  # the exit status says how many failed
+            _say(f"  {run.run_id}  {cell_name(run, readings)}  {state.state} {state.epochs_done}/"
+                 f"{run.epochs}{lost}  about {cost / 60:.0f} CPU-min")
 
 
 def _say_grid_interrupted(name: str, todo, out: Path, stopped) -> None:
@@ -379,87 +381,59 @@ def _say_grid_interrupted(name: str, todo, out: Path, stopped) -> None:
     raise typer.Exit(stopped.exit_code)
 
 
-class _Progress:
-    """A grid's progress: a live table in a terminal; elsewhere (a pipe, a log, CI) plain lines.
+def _launch(todo, out: Path, name: str, options, readings: dict[str, str]) -> None:
+    """Train ``todo`` with the grid's progress on the console, then say how many finished; exit status: how many
+    failed."""
+    from .experiment.interrupt import Interrupted, WorkerLost
+    from .experiment.launchers import launch
+    from .experiment.preflight import check_buildable
+    from .progress import GridProgress
 
-    Every finished run gets a line in both; outside a terminal a status line
-    follows every ``HEARTBEAT_S`` seconds so that a log shows the grid is alive.
-    """
+    try:
+        check_buildable(todo)
+    except ValueError as error:
+        _fail(str(error))
+    progress = GridProgress(console, name, todo, out, options.workers, readings)
+    try:
+        with progress:
+            results = launch(todo, out, options, on_update=progress.update)
+    except ValueError as error:
+        _fail(str(error))
+    except (Interrupted, WorkerLost) as stopped:
+        _say_grid_interrupted(name, todo, out, stopped)
+    failed = [r for r in results if r["status"] in ("failed", "corrupt")]
+    console.print()
+    for r in failed:
+        console.print(f"[red]{r['status']}[/red] {r['run_id']}: {r['error']}")
+    console.print(f"{name}: {len(results) - len(failed)} of {len(results)} runs finished; {len(failed)} failed")
+    if failed:
+        raise typer.Exit(min(len(failed), 125))  # the exit status says how many failed
 
-    HEARTBEAT_S = 60.0
 
-    def __init__(self, name: str, todo, out: Path, jobs: int, readings: dict[str, str]):
-        from .experiment.plan import Pace
+def _execute(grid, cells, skipped, out: Path, name: str, options, dry_run: bool) -> None:
+    """The body shared by `run` and `sweep`: plan, then launch what is missing of ``cells`` ((cell, run) pairs)."""
+    from .experiment.plan import check_writable, plan_runs
 
-        self.name, self.todo, self.out, self.jobs, self.readings = name, todo, out, jobs, readings
-        self.pace = Pace(todo, out, jobs)
-        self.by_id = {c.run_id: c for c in todo}
-        self.reported = 0
-        self.last_beat = time.monotonic()
-        self.live = None
-
-    def __enter__(self):
-        if console.is_terminal:
-            from rich.live import Live
-
-            self.live = Live(self._table({"finished": []}), console=console, transient=True, refresh_per_second=1)
-            self.live.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        if self.live is not None:
-            self.live.__exit__(*exc)
-        return False
-
-    def _running(self, finished_ids: set[str]):
-        from .experiment.inventory import safe_state
-
-        running = []
-        for config in self.todo:
-            if config.run_id not in finished_ids and len(running) < self.jobs:
-                state = safe_state(config, self.out)
-                if state.state == "running":
-                    running.append((config, state))
-        return running
-
-    def _headline(self, finished: list[dict], running: int) -> str:
-        failed = sum(r["status"] == "failed" for r in finished)
-        minutes, measured = self.pace.minutes_left({r["run_id"]: r["status"] for r in finished})
-        eta = f"{'' if measured else '~'}{minutes:.0f} min"
-        return (f"{self.name}: done {len(finished) - failed}/{len(self.todo)}, running {running}, failed {failed}, "
-                f"ETA {eta}")
-
-    def _table(self, update: dict) -> Table:
-        finished = update["finished"]
-        running = self._running({r["run_id"] for r in finished})
-        table = Table(title=self._headline(finished, len(running)), box=None, title_justify="left")
-        for column in ("running run", "task", "method", "velocity", "seed", "epoch"):
-            table.add_column(column, no_wrap=True)
-        for config, state in running:
-            table.add_row(config.run_id, config.task, _method_name(config, self.readings), f"{config.velocity:g}",
-                          str(config.seed),
-                          f"{state.epochs_done}/{state.epochs}")
-        return table
-
-    def update(self, update: dict) -> None:
-        finished = update["finished"]
-        printer = self.live.console if self.live is not None else console
-        for result in finished[self.reported:]:
-            self.reported += 1
-            config = self.by_id.get(result["run_id"])
-            what = _cell_name(config, self.readings) if config else ""
-            line = f"[{self.reported}/{len(self.todo)}] {result['status']:<8} {result['run_id']}  {what}"
-            if result.get("seconds"):
-                line += f"  {result['seconds'] / 60:.1f} min wall"  # this call's; `status` gives CPU time
-            printer.print(line, markup=False, highlight=False)
-        if self.live is not None:
-            self.live.update(self._table(update))
-        elif time.monotonic() - self.last_beat >= self.HEARTBEAT_S:
-            self.last_beat = time.monotonic()
-            running = self._running({r["run_id"] for r in finished})
-            console.print(self._headline(finished, len(running)) + "; running: " +
-                          ", ".join(f"{c.run_id} (epoch {s.epochs_done}/{s.epochs})" for c, s in running),
-                          markup=False, highlight=False)
+    runs = [run for _, run in cells]
+    try:
+        options.check_cluster(connect=not dry_run)
+        check_writable(out)
+    except ValueError as error:
+        _fail(str(error))
+    states, counts, costs = plan_runs(runs, out)
+    for line in skipped:
+        console.print(f"[yellow]skipped[/yellow] {line}")
+    todo = [r for r, s in zip(runs, states) if options.force or s.state not in ("done", "running")]
+    summary = ", ".join(f"{n} {state}" for state, n in sorted(counts.items()))
+    console.print(f"{name}: {len(runs)} runs ({summary}); {len(todo)} to run; about {cpu_hours(sum(costs))} left "
+                  f"-> {out}")
+    for s in states:
+        if s.state == "corrupt":
+            console.print(f"[red]corrupt[/red] {s.detail} (left in place; --force retrains it)")
+    if dry_run:
+        _print_plan(runs, states, costs, options.force, _readings(grid, cells))
+    elif todo:
+        _launch(todo, out, name, options, _readings(grid, cells))
 
 
 # The options `run` and `sweep` share, defined once.
@@ -486,7 +460,8 @@ def run(
 ) -> None:
     """Run every missing or incomplete run of a grid; finished runs are skipped."""
     spec, cells, skipped = _grid_runs(grid, seeds, epochs, smoke)
-    _execute(spec, smoke, cells, skipped, results, jobs, launcher, dry_run, force, address)
+    options = _launch_options(jobs, launcher, address, force)
+    _execute(spec, cells, skipped, _results(results, smoke), _grid_name(spec, smoke), options, dry_run)
 
 
 @app.command(short_help="a one-factor sweep built on the fly")
@@ -515,7 +490,8 @@ def sweep(
         cells, skipped = expand_cells(grid, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
-    _execute(grid, smoke, cells, skipped, results, jobs, launcher, dry_run, force, address)
+    options = _launch_options(jobs, launcher, address, force)
+    _execute(grid, cells, skipped, _results(results, smoke), _grid_name(grid, smoke), options, dry_run)
     if not dry_run:
         from .analysis.drawing import make_figures
         from .analysis.sweep_figure import sweep_figure_spec
@@ -524,6 +500,28 @@ def sweep(
             _print_figures(make_figures(_results(results, smoke), [sweep_figure_spec(grid)]))
         except OSError as error:
             _fail_output(error, "the sweep's figure")
+
+
+_STATE_COLOURS = {"done": "green", "running": "cyan", "partial": "yellow", "failed": "red", "corrupt": "red"}
+
+
+def _print_status(listing) -> None:
+    """A ``Status`` as a table, a line per run, then each run's detail and the tally."""
+    _say(f"{listing.name}: {len(listing.rows)} runs")
+    table = Table(box=None, pad_edge=False)
+    columns = listing.columns()
+    for column in columns:
+        # a long variant wraps in a narrow terminal rather than lose its end to an ellipsis
+        table.add_column(column, no_wrap=column != "variant", justify="right" if column in (
+            "velocity", "seed", "epochs", "CPU time") else "left")
+    for row in listing.rows:
+        colour = _STATE_COLOURS.get(row.state.state, "default")
+        table.add_row(*(f"[{colour}]{cell}[/{colour}]" if column == "state" else cell
+                        for column, cell in zip(columns, row.cells(listing.has_variants))))
+    _print_table(table)
+    for line in listing.notes():
+        _say(line)
+    console.print(listing.tally())
 
 
 @app.command(short_help="where each stored or planned run stands")
@@ -544,69 +542,24 @@ def status(
     Reads only: works on read-only storage; an unreadable run folder is named and skipped. A grid's run ids
     are resolved once (which loads torch) and then read from a record in the user's cache folder.
     """
-    from .experiment.inventory import listing_order, settings_text, stored_runs
-    from .experiment.plan import plan
+    from .experiment.inventory import grid_status, stored_status
 
     out = _results(results, smoke)
-    problems: list[str] = []
     if not out.is_dir() and not as_json:  # a mistyped --results reads as "nothing stored": say so
         console.print(f"[yellow]warning[/yellow]: no results folder {out}: nothing is stored there; give --results "
                       "the folder the runs went to", highlight=False)
     if grid is None:
-        runs, problems = stored_runs(out)
-        # a run's variant: the overrides it was made with (goal_view=initial, td_loss=squared, speed_unit=arc)
-        settings = {r.run_id: settings_text(dict(r.hyperparameters), dict(r.env_kwargs)) for r in runs}
-        runs.sort(key=lambda r: listing_order(r, settings[r.run_id]))
-        name, variants, readings = str(out), [None] * len(runs), [""] * len(runs)
-        shown = [settings[r.run_id] for r in runs]
+        listing = stored_status(out)
     else:
         spec, cells, _ = _grid_cells(grid, seeds, epochs, smoke)
-        runs = [run for _, run in cells]
-        name = spec.name + (" (smoke)" if smoke else "")
-        # which of a method's cells a run is: its variant (None: the grid's own cell), as the legend says it
-        variants = [cell.variant for cell, _ in cells]
-        readings = [spec.reading(cell.method, cell.variant) for cell, _ in cells]
-        # and what the grid sets for every cell (arc.toml's speed_unit=arc), so it reads apart from other grids'
-        settings = {task: settings_text(*spec.shared_overrides(task)) for task in spec.tasks}
-        shown = [", ".join(p for p in (variant, settings[r.task]) if p) for r, variant in zip(runs, variants)]
-    states, counts, left = plan(runs, out)
-    spent = sum(s.cpu_s for s in states)
+        listing = grid_status(spec, cells, out, _grid_name(spec, smoke))
     if as_json:
-        typer.echo(to_json({
-            "results": str(out), "grid": None if grid is None else name,
-            "runs": [{"run_id": s.run_id, "task": c.task, "method": c.method, "variant": variant, "reading": reading,
-                      "settings": settings[c.run_id if grid is None else c.task],
-                      "algo": c.algo, "velocity": c.velocity, "seed": c.seed, "state": s.state,
-                      "epochs_done": s.epochs_done, "epochs": s.epochs, "cpu_s": s.cpu_s, "detail": s.detail}
-                     for c, s, variant, reading in zip(runs, states, variants, readings)],
-            "unreadable": problems, "counts": dict(sorted(counts.items())), "cpu_s_spent": spent,
-            "cpu_s_left": left}))
-        return
-    console.print(f"{name}: {len(runs)} runs", markup=False, highlight=False)
-    table = Table(box=None, pad_edge=False)
-    has_variants = any(shown)  # a grid's [variants.NAME] or any override: it tells a method's cells apart
-    columns = ("run_id", "task", "method", *(("variant",) if has_variants else ()), "velocity", "seed", "state",
-               "epochs", "CPU time")
-    for column in columns:
-        # a long variant wraps in a narrow terminal rather than lose its end to an ellipsis
-        table.add_column(column, no_wrap=column != "variant", justify="right" if column in (
-            "velocity", "seed", "epochs", "CPU time") else "left")
-    colours = {"done": "green", "running": "cyan", "partial": "yellow", "failed": "red", "corrupt": "red"}
-    for config, s, variant in zip(runs, states, shown):
-        colour = colours.get(s.state, "default")
-        table.add_row(s.run_id, config.task, config.method, *((variant,) if has_variants else ()),
-                      f"{config.velocity:g}", str(config.seed), f"[{colour}]{s.state}[/{colour}]",
-                      f"{s.epochs_done}/{s.epochs}", f"{s.cpu_s / 60:.1f} min")
-    # a terminal gets its own width; a pipe or a log the table's whole width, never an ellipsis
-    natural = console.measure(table, options=console.options.update_width(10_000)).maximum
-    (console if console.is_terminal else Console(width=natural)).print(table)
-    for s in states:
-        if s.detail:
-            console.print(f"{s.run_id} {s.state}: {s.detail}", markup=False, highlight=False)
-    for line in problems:
-        console.print(f"unreadable {line}", markup=False, highlight=False)
-    tally = [f"{n} {k}" for k, n in sorted(counts.items())] + ([f"{len(problems)} unreadable"] if problems else [])
-    console.print((", ".join(tally) or "no runs") + f"; {_hours(spent)} spent, about {_hours(left)} left")
+        typer.echo(to_json(listing.json()))
+    else:
+        _print_status(listing)
+
+
+# --- stored runs: migrate, verify -----------------------------------------------------------------------------
 
 
 @app.command()
@@ -632,6 +585,72 @@ def migrate(
         raise typer.Exit(1)
 
 
+def _verify_targets(runs: list[str], grid: str | None, sample: int | None, results: Path, here: dict):
+    """(the stored runs to check: those named, or ``sample`` of the grid's; "skipped ..." for each of the grid's
+    that cannot be), each checked up front to be one today's code trains again under its id."""
+    from .experiment import verify as checks
+
+    skipped = []
+    try:
+        if grid is None:
+            targets = checks.named_runs(results, runs, here)
+        else:
+            spec, cells, _ = _grid_runs(grid, None, None, False)
+            targets, skipped = checks.grid_runs(results, [run.run_id for _, run in cells], here)
+            if not targets:
+                raise ValueError(f"grid {spec.name} has no stored runs under {results / store.RUNS}; "
+                                 f"`dherbench run {grid}` trains them (or give the right --results)")
+            if sample is not None:
+                targets = checks.sample(targets, sample)
+        for target in targets:
+            checks.request(target)
+    except ValueError as error:
+        _fail(str(error))
+    return targets, skipped
+
+
+def _retrain(checked, epochs: int) -> list:
+    """Each run's verdict, a line per run as it is checked (a spinner in a terminal); Ctrl-C or SIGTERM stops
+    with exit 130 / 143, the temporary folder going with it."""
+    from .experiment import verify as checks
+
+    verdicts = []
+    try:
+        with sigterm_as_interrupt():
+            for k, t in enumerate(checked, 1):
+                head, n = f"[{k}/{len(checked)}] {t.run_id} {t.describe()}", min(epochs, t.epochs_stored)
+                if console.is_terminal:
+                    with console.status(f"{head}: retraining {n} epoch(s)") as spinner:
+                        verdicts.append(checks.verify(t, epochs, on_epoch=lambda row: spinner.update(
+                            f"{head}: epoch {row['epoch'] + 1}/{n} trained")))
+                    _say(f"{head}: {verdicts[-1].result()}")  # the spinner leaves no line behind
+                else:
+                    _say(f"{head}: retraining {n} epoch(s)")
+                    verdicts.append(checks.verify(t, epochs))
+    except KeyboardInterrupt as interrupt:
+        typer.echo("interrupted: nothing stored was written", err=True)
+        raise typer.Exit(getattr(interrupt, "exit_code", 130))
+    return verdicts
+
+
+def _print_verdicts(verdicts, epochs: int, skipped: int) -> None:
+    """The verdicts as a table, then each one's details and the summary; exit status 1 where one failed."""
+    from .experiment import verify as checks
+
+    table = Table(box=None, pad_edge=False)
+    for column in checks.ROW_COLUMNS:
+        table.add_column(column, no_wrap=True, justify="right" if column in ("seed", "epochs") else "left")
+    for v in verdicts:
+        colour = "green" if v.identical else "red" if v.failed else "yellow"
+        *cells, result = v.row()
+        table.add_row(*cells, f"[{colour}]{result}[/{colour}]")
+    _print_table(table)
+    for line in [line for v in verdicts for line in v.lines()] + [checks.summary(verdicts, epochs, skipped)]:
+        _say(line)
+    if any(v.failed for v in verdicts):
+        raise typer.Exit(1)
+
+
 @app.command(short_help="retrain stored runs' first epochs, compare metrics")
 def verify(
     runs: list[str] = typer.Argument(..., metavar="RUN_ID|GRID", help="run ids (or unique prefixes), or one "
@@ -654,73 +673,28 @@ def verify(
     from .experiment import provenance, verify as checks
 
     grid = runs[0] if len(runs) == 1 and (runs[0] in available_grids() or runs[0].endswith(".toml")) else None
-    if epochs < 1:
-        _fail(f"--epochs must be an integer >= 1, got {epochs}")
-    if sample is not None and (grid is None or sample < 1):
-        _fail(f"--sample must be an integer >= 1, got {sample}" if grid is not None else
-              "--sample picks runs of a grid: give one grid name or .toml path, or leave --sample out")
-    here, skipped = provenance.cpu(), []
     try:
-        if grid is None:
-            targets = checks.named_runs(results, runs, here)
-        else:
-            spec, cells, _ = _grid_runs(grid, None, None, False)
-            targets, skipped = checks.grid_runs(results, [run.run_id for _, run in cells], here)
-            if not targets:
-                raise ValueError(f"grid {spec.name} has no stored runs under {results / store.RUNS}; "
-                                 f"`dherbench run {grid}` trains them (or give the right --results)")
-            if sample is not None:
-                targets = checks.sample(targets, sample)
-        for target in targets:
-            checks.request(target)  # up front: today's code trains each again under its id
+        check_integer("--epochs", epochs)
+        if sample is not None and grid is None:
+            raise ValueError("--sample picks runs of a grid: give one grid name or .toml path, or leave --sample out")
+        if sample is not None:
+            check_integer("--sample", sample)
     except ValueError as error:
         _fail(str(error))
-
-    def say(line: str) -> None:
-        console.print(line, markup=False, highlight=False)
-
+    here = provenance.cpu()
+    targets, skipped = _verify_targets(runs, grid, sample, results, here)
     for line in skipped + [line for t in targets for line in t.notes(any_cpu)]:
-        say(line)
+        _say(line)
     checked = [t for t in targets if any_cpu or t.expected_identical]
     if not checked:
         _fail(f"no run made on this machine's CPU type ({checks.cpu_text(here)}) to check; --any-cpu checks the "
               "others anyway (their differences do not fail)")
-    say(f"verify: {len(checked)} run(s), the first {epochs} epoch(s) of each trained again in a temporary folder "
-        f"(about {_hours(checks.cpu_seconds(checked, epochs, results))}); nothing stored is written")
-    verdicts = []
-    try:
-        with sigterm_as_interrupt():
-            for k, t in enumerate(checked, 1):
-                head, n = f"[{k}/{len(checked)}] {t.run_id} {t.describe()}", min(epochs, t.epochs_stored)
-                if console.is_terminal:
-                    with console.status(f"{head}: retraining {n} epoch(s)") as spinner:
-                        verdicts.append(checks.verify(t, epochs, on_epoch=lambda row: spinner.update(
-                            f"{head}: epoch {row['epoch'] + 1}/{n} trained")))
-                    say(f"{head}: {verdicts[-1].result()}")  # the spinner leaves no line behind
-                else:
-                    say(f"{head}: retraining {n} epoch(s)")
-                    verdicts.append(checks.verify(t, epochs))
-    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM: the temporary folder goes with it
-        typer.echo("interrupted: nothing stored was written", err=True)
-        raise typer.Exit(getattr(interrupt, "exit_code", 130))
-    table = Table(box=None, pad_edge=False)
-    for column in checks.ROW_COLUMNS:
-        table.add_column(column, no_wrap=True, justify="right" if column in ("seed", "epochs") else "left")
-    for v in verdicts:
-        colour = "green" if v.identical else "red" if v.failed else "yellow"
-        *cells, result = v.row()
-        table.add_row(*cells, f"[{colour}]{result}[/{colour}]")
-    # as `status`: a terminal gets its own width; a pipe or a log the table's whole width
-    natural = console.measure(table, options=console.options.update_width(10_000)).maximum
-    (console if console.is_terminal else Console(width=natural)).print(table)
-    for line in [line for v in verdicts for line in v.lines()] + [checks.summary(verdicts, epochs,
-                                                                                   len(targets) - len(checked))]:
-        say(line)
-    if any(v.failed for v in verdicts):
-        raise typer.Exit(1)
+    _say(f"verify: {len(checked)} run(s), the first {epochs} epoch(s) of each trained again in a temporary folder "
+         f"(about {cpu_hours(checks.cpu_seconds(checked, epochs, results))}); nothing stored is written")
+    _print_verdicts(_retrain(checked, epochs), epochs, len(targets) - len(checked))
 
 
-# --- analysis commands: plot, report, render (dherbench.analysis) -------------------------------------------
+# --- analysis: plot, report, render (dherbench.analysis) ------------------------------------------------------
 
 
 def _require_runs(results: Path) -> None:
@@ -729,15 +703,6 @@ def _require_runs(results: Path) -> None:
     if not runs.is_dir() or not any(runs.glob(f"*/{store.METRICS}")):
         _fail(f"no stored runs under {runs} (a mistyped --results? runs are stored by `dherbench train` and "
               "`dherbench run`)")
-
-
-def _fail_output(error: OSError, what: str) -> None:
-    """An output problem (read-only, a file in the way, a full disk) in one line; stored runs are untouched."""
-    reason = error.strerror or str(error)
-    if isinstance(error, (FileExistsError, NotADirectoryError)):
-        reason = "a file is in the way where a folder should be"
-    where = f" to {error.filename}" if error.filename else ""
-    _fail(f"cannot write {what}{where}: {reason}")
 
 
 @app.command(short_help="the paper's figures from stored metrics")
@@ -771,15 +736,6 @@ def plot(
     _print_figures(drawn)
 
 
-def _print_figures(drawn) -> None:
-    """A line per figure and its state, then what it lacks; "no data" alone says that every cell is missing."""
-    for figure in drawn:
-        console.print(f"fig {figure.id}: {figure.path} ({figure.state or 'complete'})", markup=False,
-                      highlight=False)
-        for line in ([] if figure.empty else figure.missing) + figure.notes:
-            console.print(f"  {line}", style="yellow", markup=False, highlight=False)
-
-
 @app.command(short_help="REPORT.md: score tables and claim verdicts")
 def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
            readme: Path | None = typer.Option(None, "--readme", help="also rewrite this README's results block "
@@ -810,10 +766,10 @@ def report(results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="resu
     for claim in written.claims:
         verdicts = "; ".join(f"{name}: {claim.reading_summary(name)}" for name in READINGS
                              if claim.reading_headline(name) != "-")
-        console.print(f"claim {claim.claim.number}: {verdicts}", markup=False, highlight=False)
-    console.print(f"report: {written.path}", markup=False, highlight=False)
+        _say(f"claim {claim.claim.number}: {verdicts}")
+    _say(f"report: {written.path}")
     if readme is not None:
-        console.print(f"results summary: {readme}", markup=False, highlight=False)
+        _say(f"results summary: {readme}")
 
 
 @app.command(short_help="a GIF of a finished run's policy")
@@ -832,11 +788,8 @@ def render(
         _fail(str(error))
     except OSError as error:
         _fail_output(error, "the GIF")
-    console.print(f"{result.path}: {result.episodes} episode(s), {result.successes} successful, {result.frames} "
-                  f"frames (every {result.stride}. step), {result.bytes / 1024:.0f} KB", markup=False, highlight=False)
-
-
-# --- end of analysis commands ---------------------------------------------------------------------------------
+    _say(f"{result.path}: {result.episodes} episode(s), {result.successes} successful, {result.frames} "
+         f"frames (every {result.stride}. step), {result.bytes / 1024:.0f} KB")
 
 
 def main() -> None:

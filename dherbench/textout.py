@@ -37,6 +37,11 @@ def pack(items: list[str], width: int, indent: str = "", separator: str = ", ", 
     return lines
 
 
+def cpu_hours(seconds: float) -> str:
+    """CPU time as a person reads it: in CPU-minutes below a tenth of an hour, in CPU-hours from there."""
+    return f"{seconds / 3600:.1f} CPU-hours" if seconds >= 360 else f"{seconds / 60:.1f} CPU-minutes"
+
+
 def to_json(data) -> str:
     """Machine-readable output: tuples as lists, anything else JSON lacks as its repr."""
     return json.dumps(data, indent=2, default=repr)

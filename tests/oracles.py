@@ -115,3 +115,60 @@ def use_torch_adam(model) -> None:
     for net in (model.actor, model.critic):
         group = net.optimizer.param_groups[0]
         net.optimizer = th.optim.Adam(net.parameters(), lr=group["lr"], betas=group["betas"], eps=group["eps"])
+
+
+class CompanionStoreEpisode:
+    """The companion DDPG buffer's three dicts, read straight off its ``store_episode``
+    (mengf1/DHER, dher/dher/ddpg_dher/dher_replay_buffer.py), with episodes in numbered slots as there.
+
+    ``store(slots, achieved, desired)`` stores one batch (the episodes that ended together) into ``slots``:
+    a slot that held an episode first has that episode's entries deleted where they are still the cell's,
+    then every goal of the batch is written, then every step of the batch is matched. Slow and plain on
+    purpose: the reference that ``companion_search.CompanionMatchIndex`` is held against.
+    """
+
+    def __init__(self):
+        self.achieve_hash, self.desire_hash, self.inter_hash = {}, {}, {}
+        self.held = {}  # slot -> (achieved, desired) of the episode it holds
+        self.deleted = 0  # matches deleted along with an overwritten episode
+
+    @staticmethod
+    def key(point) -> str:
+        return "%.2f,%.2f,%.2f" % (point[0], point[1], point[2])
+
+    def store(self, slots, achieved, desired) -> None:
+        for i in slots:
+            if i not in self.held:
+                continue
+            old_achieved, old_desired = self.held[i]
+            for j in range(len(old_achieved)):
+                ac, de = self.key(old_achieved[j]), self.key(old_desired[j])
+                if ac in self.achieve_hash and self.achieve_hash[ac] == (i, j):
+                    del self.achieve_hash[ac]
+                    if ac in self.inter_hash and self.inter_hash[ac][0] == i and self.inter_hash[ac][1] == j:
+                        del self.inter_hash[ac]
+                        self.deleted += 1
+                if de in self.desire_hash and self.desire_hash[de] == (i, j):
+                    del self.desire_hash[de]
+                    if de in self.inter_hash and self.inter_hash[de][2] == i and self.inter_hash[de][3] == j:
+                        del self.inter_hash[de]
+                        self.deleted += 1
+        for i, a, d in zip(slots, achieved, desired):
+            self.held[i] = (a, d)
+        for i in slots:
+            a, d = self.held[i]
+            for j in range(len(a)):
+                self.achieve_hash[self.key(a[j])] = (i, j)
+                self.desire_hash[self.key(d[j])] = (i, j)
+        for i in slots:
+            a, d = self.held[i]
+            for j in range(len(a)):
+                ac, de = self.key(a[j]), self.key(d[j])
+                if ac in self.desire_hash and i != self.desire_hash[ac][0]:
+                    self.inter_hash[ac] = (i, j, self.desire_hash[ac][0], self.desire_hash[ac][1])
+                if de in self.achieve_hash and i != self.achieve_hash[de][0]:
+                    self.inter_hash[de] = (self.achieve_hash[de][0], self.achieve_hash[de][1], i, j)
+
+    def search_memory(self, failed_slots) -> list[tuple]:
+        """``dher_sample.py``'s filter: the matches whose desired-side slot holds a failed episode."""
+        return [match for match in self.inter_hash.values() if match[2] in failed_slots]

@@ -18,12 +18,13 @@ from dherbench.cli import app
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
 
-EPOCHS = 10
+EPOCHS = 50  # the Fetch grids' schedule (fig3, goalview, velocity): a figure reads only its grid's schedule
 
 
 def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None,
-              test_episodes=None, hyperparameters=(), env_kwargs=(), q_mean=-1.0):
-    """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve``."""
+              test_episodes=None, hyperparameters=(), env_kwargs=(), q_mean=-1.0, final_curve=None):
+    """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve`` (any-step test
+    success; ``final_curve``: last-step success, default the same)."""
     config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
                        episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
                        hyperparameters=tuple(sorted(dict(hyperparameters).items())),
@@ -34,7 +35,8 @@ def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, epi
         "run_id": config.run_id, "task": config.task, "method": method, "algo": config.algo,
         "velocity": float(config.velocity), "seed": seed, "epoch": e, "episodes": (e + 1) * config.episodes_per_epoch,
         "env_steps": (e + 1) * config.episodes_per_epoch * 50, "updates": e, "train_success_rate": float(s),
-        "test_success_rate": float(s), "test_final_success_rate": float(s), "test_final_distance": 0.1,
+        "test_success_rate": float(s), "test_final_success_rate": float(s if final_curve is None else final_curve[e]),
+        "test_final_distance": 0.1,
         "critic_loss": 0.0, "actor_loss": 0.0, "q_mean": float(q_mean), "dher_matches": 0, "dher_matches_found": 0,
         "dher_assembled_fraction": 0.0, "train_s": 1.0, "wall_s": 1.0, "n_envs": 2, "checkpoint_s": 0.0,
     } for e, s in enumerate(curve)]
@@ -56,26 +58,31 @@ def synthetic(tmp_path_factory):
     Claim 1 (DHER beats every baseline on 3a-3c): supported. Claim 2 (DDPG > DDPG+HER): the two overlap,
     inconclusive. Claim 3 (dense rewards < 0.5): supported. Claim 4 (DHER faster on 3a, 3b than 3c): supported.
     Claim 5: no data (figure 4). Claim 6: DHER at 0.016 is made *better* than at 0.011: contradicted.
-    Figure 7 (Dy-Snake, 3 seeds, 20 epochs of 20 episodes): HER+ and DHER learn fast, DQN slowly (claim 8's early
-    tests supported), DHER and HER+ overlap (its last test, and so the claim, inconclusive).
+    Figure 7 (Dy-Snake, 3 seeds, 200 epochs of 20 episodes): HER+ and DHER learn fast, DQN slowly (claim 8's early
+    tests supported), DHER and HER+ overlap (its last test, and so the claim, inconclusive); Figure 6 reads the same
+    DQN and DHER runs (claim 7 contradicted: DHER far above DQN at 800 episodes).
     """
     root = tmp_path_factory.mktemp("results")
-    levels = {"plain": 0.12, "her": 0.11, "dense": 0.05, "dense2": 0.06}
+    levels = {"plain": 0.12, "her": 0.12, "dense": 0.05, "dense2": 0.06}
     for task in ("dy-reaching", "dy-circling", "dy-pushing"):
         for seed in range(5):
             speed = 1.5 if task != "dy-pushing" else 6.0
             top = 0.8 if task != "dy-pushing" else 0.7
             write_run(root, task, "dher", seed, rising(top, speed, seed), velocity=0.011)
             for k, (method, level) in enumerate(levels.items()):
-                write_run(root, task, method, seed, rising(level, 2.0, 100 * k + seed, noise=0.05), velocity=0.011)
+                # DDPG+HER's runs are DDPG's in reverse seed order: the same scores, so claim 2's CI straddles 0
+                noise_seed = 4 - seed if method == "her" else 100 * k + seed
+                write_run(root, task, method, seed, rising(level, 2.0, noise_seed, noise=0.05), velocity=0.011)
     for seed in range(5):
         write_run(root, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed, noise=0.0), velocity=0.016)
         write_run(root, "dy-reaching", "plain", seed, np.zeros(EPOCHS), velocity=0.016)
         write_run(root, "dy-reaching", "her", seed, np.zeros(EPOCHS), velocity=0.016)
     for seed in range(3):
-        for k, (method, speed) in enumerate({"plain": 12.0, "herplus": 2.0, "dher": 1.8}.items()):
-            write_run(root, "dy-snake", method, seed, rising(1.0, speed, 10 * k + seed, n=20, noise=0.04), epochs=20,
-                      episodes_per_epoch=20)
+        # DHER's runs are HER+'s in reverse seed order: the same scores, so "DHER > HER+" straddles 0
+        for method, speed, noise_seed in (("plain", 120.0, seed), ("herplus", 20.0, 10 + seed),
+                                          ("dher", 20.0, 12 - seed)):
+            write_run(root, "dy-snake", method, seed, rising(1.0, speed, noise_seed, n=200, noise=0.04),
+                      epochs=200, episodes_per_epoch=20, test_episodes=10)
     return root
 
 
@@ -150,9 +157,15 @@ def test_verdicts_match_the_known_answers(synthetic):
     assert verdicts[6].verdict == "contradicted"  # clear loss: DHER at 0.016 beats DHER at 0.011
     by_label = {t.test.label: t.verdict for t in verdicts[6].tests}
     assert by_label["fig 5: DDPG AUC < 0.05"] == "supported"
-    assert verdicts[7].headline.startswith("inconclusive (no data") and "fig 6 (DHER" in verdicts[7].headline
+    # figure 6 reads figure 7's DQN and DHER runs (the two grids share their schedule): DHER far above DQN at 800
+    # episodes decides claim 7 while its other cells have no runs
+    by_label = {t.test.label: t for t in verdicts[7].tests}
+    assert by_label["success over 700-900 episodes: DHER - DQN within 0.1"].verdict == "contradicted"
+    assert verdicts[7].verdict == "contradicted" and by_label["AUC: DHER > DQN+HER"].verdict == "no data"
     assert [t.verdict for t in verdicts[8].tests] == ["supported", "supported", "inconclusive"]
     assert verdicts[8].headline == "inconclusive"
+    assert verdicts[9].headline.startswith("inconclusive (no data: fewer than 2 complete seeds in fig 4 (DHER")
+    assert verdicts[12].headline.startswith("inconclusive (no data: fewer than 2 complete seeds in fig long (DHER")
 
 
 def test_report_lists_scores_claims_versions_and_links(synthetic):
@@ -166,11 +179,21 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     assert "commit `" in text and "Verdict rule" in text and "last 10% of its epochs" in text
     # every claim reads two ways: claims 1 to 6 as published, claims 7 and 8 with the squared TD loss; the synthetic
     # runs have no baseline as published and no squared-loss cell
-    assert text.count("**Verdict: ") == 0 and "**Like for like: contradicted.**" in text
-    assert text.count("**Like for like: ") == 8 and text.count("**As published: ") == 6
-    assert text.count("**Squared TD loss: ") == 2 and "| claim | like for like | as published | squared TD loss |" in text
+    # claims 1 to 6 and 9 to 11 read three ways (like for like, as published, mixed), 7 and 8 two (the squared
+    # TD loss), 12 one (the long grid's runs are live only)
+    from dherbench.analysis.claims import CLAIMS
+
+    single = sum(not c.alternatives for c in CLAIMS)
+    assert text.count("**Verdict: ") == single >= 1 and "**Like for like: contradicted.**" in text
+    assert text.count("**Like for like: ") == len(CLAIMS) - single and text.count("**As published: ") >= 9
+    assert text.count("**Mixed: ") >= 9 and text.count("**Squared TD loss: ") == 2
+    assert "| claim | like for like | as published | mixed | squared TD loss |" in text
+    assert "| 12. Figure 3: \"The two baselines are not able to catch up even after we train them for thousands of " \
+           "iterations.\" | **inconclusive (no data: fewer than 2 complete seeds in fig long (DHER" in text
     assert "## Why Dy-Snake's DQN fails" in text and "**No data yet.**" in text
-    assert "\\|DHER - DQN\\|" in text  # a "|" in a test's label does not end its table cell
+    from dherbench.analysis.markdown import table_cell
+
+    assert table_cell("|DHER - DQN| < 0.1") == "\\|DHER - DQN\\| < 0.1"  # a "|" would end a table cell
     # the goal-view section's two findings and the speed-unit one wait for runs the synthetic results lack
     assert "## Why the paper's Figure 3 looks as it does" in text and text.count("**Not decided yet**") == 3
     assert "## Why Figure 3b may have moved its goal faster: the speed unit" in text
@@ -228,8 +251,8 @@ def test_empty_results_plot_no_data_without_crashing(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["plot", "9"], "unknown figure '9'; choose one of 3a, 3b, 3b-arc, 3c, 4, 5, 6, 7, velocity, goalview, goalview-arc, overview"),
-    (["plot", "--smooth", "0"], "smooth must be a whole number of points >= 1"),
+    (["plot", "9"], f"unknown figure '9'; choose one of {', '.join(FIGURES)}"),
+    (["plot", "--smooth", "0"], "smooth must be an integer >= 1, got 0"),
     (["plot", "--format", "jpg"], "unknown format 'jpg'; choose one of png, pdf, svg"),
     (["render", "nosuchrun"], "no run 'nosuchrun' under"),
 ])
@@ -261,7 +284,7 @@ def test_render_finds_runs_by_unique_prefix_only(tmp_path):
     assert find_run(tmp_path, a).name == a and find_run(tmp_path, a[:5]).name == a
     with pytest.raises(ValueError, match=f"run prefix '{a[:4]}' matches 3 runs"):
         find_run(tmp_path, a[:4])
-    with pytest.raises(ValueError, match=r"is partial \(1 of 10 epochs\): its policy is saved when it finishes"):
+    with pytest.raises(ValueError, match=rf"is partial \(1 of {EPOCHS} epochs\): its policy is saved when it finishes"):
         render_run(tmp_path, a)
 
 
@@ -533,7 +556,7 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
     from dherbench.analysis.why.snake_loss import SNAKE_TESTS, snake_finding
 
     squared = {"td_loss": "squared"}
-    n = 50  # epochs of 20 episodes: 1,000 episodes
+    n = 200  # the snake grid's epochs of 20 episodes: 4,000 episodes
     for seed in range(3):
         write_run(tmp_path, "dy-snake", "plain", seed, np.full(n, 0.05), epochs=n, q_mean=-300 - seed)
         write_run(tmp_path, "dy-snake", "plain", seed, rising(0.95, 8.0, seed, n=n), epochs=n,
@@ -566,7 +589,8 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
     assert "**Yes: the paper's DQN curve fits a squared-loss DQN" in section
     # claims 7 and 8 get a verdict in the squared reading too (claim 8's cells are missing: no data)
     verdicts = {c.claim.number: c for c in evaluate_claims(figures)}
-    assert verdicts[7].reading_headline("squared TD loss").startswith("inconclusive")
+    assert verdicts[7].reading_headline("squared TD loss") != "-"
+    assert verdicts[8].reading_headline("squared TD loss").startswith("inconclusive (no data")
     assert verdicts[3].reading_headline("squared TD loss") == "-"
 
 
@@ -578,7 +602,7 @@ def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says
     assert out[0].tolist() == [0.0, 0.5, 0.5, 0.5] and out[1, :2].tolist() == [1.0, 1.0]
     assert np.isnan(out[1, 2:]).all() and smoothed(matrix, 1) is matrix
     for seed in range(2):
-        write_run(tmp_path, "dy-snake", "dher", seed, rising(0.9, 3.0, seed, n=12), epochs=12, episodes_per_epoch=20)
+        write_run(tmp_path, "dy-snake", "dher", seed, rising(0.9, 3.0, seed, n=200), epochs=200, episodes_per_epoch=20)
     [default] = make_figures(tmp_path, ["6"])
     from dherbench.analysis.figures import _smoothing_note, figure_data as data_of
 
@@ -661,7 +685,7 @@ env_kwargs = { geometry = "companion" }
     results = tmp_path / "results"
     for seed in range(2):
         for method, geometry, level in (("plain", "paper", 0.1), ("her", "paper", 0.6), ("her", "companion", 0.9)):
-            write_run(results, "dy-snake", method, seed, np.full(EPOCHS, level), episodes_per_epoch=20,
+            write_run(results, "dy-snake", method, seed, np.full(10, level), epochs=10, episodes_per_epoch=20,
                       test_episodes=10, env_kwargs={"geometry": geometry})
     spec = dataclasses.replace(FIGURES["6"], grid=str(grid), methods=("plain", "her"))
     data = figure_data(load(results), spec)
@@ -695,28 +719,29 @@ def test_the_goal_view_finding_speaks_for_each_baseline(tmp_path, plain_live, ex
     figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", "3b", "3c")}
     finding = hypothesis_finding([evaluate_test(t, figures) for t in HYPOTHESIS])
     assert finding.startswith(expected)
-    assert "DDPG+HER: reading the goal at reset costs it final success; DHER beats it as published and is not " \
-           "shown to beat it with the live goal." in finding  # 1.0 against 1.0: the interval touches 0
-    costs_plain = "costs it" if plain_live else "is not shown to cost it"
-    beats_plain = "is not shown to beat it" if plain_live == 1.0 else "beats it"
+    assert "DDPG+HER: reading the goal at reset costs it final success; DHER beats it as published and does not " \
+           "beat it with the live goal." in finding  # 1.0 against 1.0: a tie at a bound
+    costs_plain = "costs it" if plain_live else "does not cost it"  # 0.0 against 0.0: a tie at a bound
+    beats_plain = "does not beat it" if plain_live == 1.0 else "beats it"
     assert f"DDPG: reading the goal at reset {costs_plain} final success; DHER beats it as published and " \
            f"{beats_plain} with the live goal." in finding
 
 
-@pytest.mark.parametrize("pushing_epochs, warned", [(EPOCHS, False), (EPOCHS // 2, True)])
-def test_a_comparison_across_tasks_warns_only_when_the_training_differs(tmp_path, pushing_epochs, warned):
+@pytest.mark.parametrize("pushing, epochs, warned", [("3c", EPOCHS, False), ("long", 150, True)])
+def test_a_comparison_across_tasks_warns_only_when_the_training_differs(tmp_path, pushing, epochs, warned):
     """Claim 4 sets DHER on Dy-Reaching against DHER on Dy-Pushing: that the tasks differ is the question,
-    not a schedule mismatch; a different number of epochs is one."""
+    not a schedule mismatch; a different number of epochs (the long grid's 150) is one."""
     from dherbench.analysis.claims import Test
     from dherbench.analysis.verdicts import evaluate_test
 
     for seed in range(2):
         write_run(tmp_path, "dy-reaching", "dher", seed, rising(1.0, 1.0, seed), velocity=0.011)
-        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.7, 6.0, seed, n=pushing_epochs), velocity=0.011,
-                  epochs=pushing_epochs)
+        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.7, 6.0, seed, n=epochs), velocity=0.011,
+                  epochs=epochs)
     frame = load(tmp_path)
-    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", "3c")}
-    result = evaluate_test(Test("AUC DHER: 3a > 3c", "greater", "auc", (("3a", "dher"),), (("3c", "dher"),)), figures)
+    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in ("3a", pushing)}
+    result = evaluate_test(Test("AUC DHER: 3a > Dy-Pushing", "greater", "auc", (("3a", "dher"),),
+                                ((pushing, "dher"),)), figures)
     assert result.verdict == "supported"
     assert (result.warnings == ["the compared cells were trained on different schedules"]) is warned
 
@@ -752,17 +777,201 @@ def test_a_verdict_names_the_seeds_it_rests_on(tmp_path):
     assert claims[3].reading_seeds("like for like") == "" and claims[3].reading_seeds("squared TD loss") == ""
     report = write_report(tmp_path).path.read_text()
     row = next(line for line in report.splitlines() if line.startswith("| 4. "))
-    assert row.count("(2-3 seeds)") == 2
+    assert row.count("(2-3 seeds)") == 3  # like for like, as published, mixed
 
 
-def test_a_tie_says_it_is_one(tmp_path):
-    """DHER and a baseline that both reach every goal: inconclusive because they tie, not for want of seeds."""
+def test_a_tie_at_a_bound_contradicts_a_greater_claim_and_says_it_is_a_tie(tmp_path):
+    """DHER and DDPG+HER both reach every goal: the difference's CI is [0, 0], wholly outside "> 0", so "DHER
+    outperforms DDPG+HER" is contradicted (by the tie rule: it was inconclusive while a CI touching 0 was read as
+    straddling it), and the note says it is a tie at a bound. One baseline seed a little lower leaves a CI from 0
+    up: that straddles the border, inconclusive."""
     from dherbench.analysis.claims import Test
-    from dherbench.analysis.verdicts import evaluate_test
+    from dherbench.analysis.verdicts import decide, evaluate_test
 
+    test = Test("3a: DHER > DDPG+HER", "greater", "final", (("3a", "dher"),), (("3a", "her"),))
     for seed in range(3):
         for method in ("dher", "her"):
-            write_run(tmp_path, "dy-reaching", method, seed, rising(1.0, 0.5, seed, noise=0.0), velocity=0.011)
+            write_run(tmp_path / "tie", "dy-reaching", method, seed, rising(1.0, 0.5, seed, noise=0.0), velocity=0.011)
+            level = 0.9 if method == "her" and seed == 0 else 1.0
+            write_run(tmp_path / "near", "dy-reaching", method, seed, np.full(EPOCHS, level), velocity=0.011)
+    tie = evaluate_test(test, {"3a": figure_data(load(tmp_path / "tie"), FIGURES["3a"])})
+    assert (tie.estimate.low, tie.estimate.high) == (0.0, 0.0)
+    assert (tie.verdict, tie.warnings) == ("contradicted", ["a tie at a bound: every run on both sides scores 1.00"])
+    near = evaluate_test(test, {"3a": figure_data(load(tmp_path / "near"), FIGURES["3a"])})
+    assert near.estimate.low == 0.0 < near.estimate.high and (near.verdict, near.warnings) == ("inconclusive", [])
+    # every region is open: a CI touching its border from outside lies outside it
+    assert [decide("greater", lo, hi) for lo, hi in ((0.0, 0.0), (-0.2, 0.0), (0.0, 0.1), (0.01, 0.1))] == \
+        ["contradicted", "contradicted", "inconclusive", "supported"]
+    assert decide("below", 0.5, 0.7, 0.5) == "contradicted" and decide("above", 0.3, 0.5, 0.5) == "contradicted"
+    assert decide("close", 0.25, 0.3, 0.1, center=0.15) == "contradicted"
+    assert decide("close", 0.1, 0.2, 0.1, center=0.15) == "supported"
+    with pytest.raises(ValueError, match="unknown test kind 'more'; choose one of greater, below, above, close"):
+        decide("more", 0.0, 1.0)
+
+
+# --- the paper's sentences as claims, their readings and scores ---------------------------------------------
+
+
+def _claims_on(root, figure_ids=None):
+    from dherbench.analysis.verdicts import evaluate_claims as evaluate
+
+    frame = load(root)
+    figures = {fid: figure_data(frame, FIGURES[fid]) for fid in (figure_ids or [f for f, s in FIGURES.items()
+                                                                             if s.kind == "curves"])}
+    return {c.claim.number: c for c in evaluate(figures)}, figures
+
+
+def test_the_window_and_drop_scores_of_one_run():
+    from dherbench.analysis.scores import peak_drop, run_score
+
+    x = np.arange(1, 201) * 20.0  # Dy-Snake: 200 evaluations, one every 20 episodes
+    y = np.where((x >= 700) & (x <= 900), 0.5, 0.0)
+    assert run_score(x, y, (700.0, 900.0)) == 0.5 and run_score(x, y, (710.0, 890.0)) == 0.5
+    assert np.isnan(run_score(x[:40], y[:40], (700.0, 900.0)))  # a run that ends before the window's end
+    assert peak_drop(np.ones(50)) == 0.0 and peak_drop(np.linspace(0, 1, 50)) <= 0.0
+    falls = np.concatenate([np.full(10, 1.0), np.linspace(1.0, 0.9, 40)])
+    assert peak_drop(falls) == pytest.approx(1.0 - np.mean(falls[-5:]))
+    # chance alone makes no peak: a flat noisy curve's drop averages about 0, one picked and measured on the same
+    # evaluations would sit about 0.05 above it
+    rng = np.random.default_rng(0)
+    drops = [peak_drop(rng.binomial(20, 0.9, 50) / 20) for _ in range(400)]
+    assert abs(np.mean(drops)) < 0.01
+
+
+def test_claim_5_tests_the_size_of_the_gain_and_claim_11_a_small_drop(tmp_path):
+    """Figure 4's DHER at 0.95 and Figure 3a's near 0.80: about +0.15, the paper's "15% improvements"
+    (supported); both at 1.00, the gain is 0 (contradicted). Figure 3a's DHER holds 0.85 for 10 epochs and ends
+    near 0.80: it "decreases a little"; flat at 1.00 it does not."""
+    falls = np.concatenate([np.full(10, 1.0), np.linspace(1.0, 0.95, 40)])
+    for seed in range(3):
+        write_run(tmp_path / "gain", "dy-reaching", "dher", seed, np.full(EPOCHS, 0.95), velocity=0.001)
+        write_run(tmp_path / "gain", "dy-reaching", "dher", seed, falls - 0.15 - 0.01 * seed, velocity=0.011)
+        write_run(tmp_path / "none", "dy-reaching", "dher", seed, np.ones(EPOCHS), velocity=0.001)
+        write_run(tmp_path / "none", "dy-reaching", "dher", seed, np.ones(EPOCHS), velocity=0.011)
+    claims, _ = _claims_on(tmp_path / "gain", ("3a", "4"))
+    magnitude = claims[5].tests[2]
+    assert magnitude.test.kind == "close" and magnitude.test.center == 0.15 and magnitude.verdict == "supported"
+    assert [t.verdict for t in claims[11].tests] == ["supported", "supported"]  # a drop above 0 and below 0.1
+    claims, _ = _claims_on(tmp_path / "none", ("3a", "4"))
+    assert [t.verdict for t in claims[5].tests] == ["supported", "contradicted", "contradicted"]
+    assert [t.verdict for t in claims[11].tests] == ["contradicted", "supported"]  # flat at 1.00: no decrease
+
+
+def test_claim_7_reads_a_window_around_800_episodes_and_the_sign(tmp_path):
+    """DHER 0.05 above DQN from 700 to 900 episodes: close and slightly better; 0.05 below: close, not better."""
+    x = np.arange(1, 201)
+    for seed in range(3):
+        dqn = np.clip(np.linspace(0.0, 1.0, 200) + 0.01 * seed, 0, 1)
+        write_run(tmp_path / "above", "dy-snake", "plain", seed, dqn, epochs=200)
+        write_run(tmp_path / "above", "dy-snake", "dher", seed, np.where((x >= 35) & (x <= 45), dqn + 0.05, dqn),
+                  epochs=200)
+        write_run(tmp_path / "below", "dy-snake", "plain", seed, dqn, epochs=200)
+        write_run(tmp_path / "below", "dy-snake", "dher", seed, np.clip(dqn - 0.05, 0, 1), epochs=200)
+    for case, expected in (("above", ["supported", "supported"]), ("below", ["supported", "contradicted"])):
+        claims, _ = _claims_on(tmp_path / case, ("6",))
+        window = [t for t in claims[7].tests if t.test.metric == (700.0, 900.0)]
+        assert [t.test.kind for t in window] == ["close", "greater"] and [t.verdict for t in window] == expected
+        assert window[0].estimate.value == pytest.approx(0.05 if case == "above" else -0.05)
+
+
+def test_claims_9_and_10_on_figures_4_5_and_3c(tmp_path):
+    """DHER 0.3 above both baselines at 0.001 and 0.016 is "much better"; every Dy-Pushing method near 0 for its
+    first 10 epochs is a slow start for all."""
+    for seed in range(2):
+        for velocity in (0.001, 0.016):
+            write_run(tmp_path, "dy-reaching", "dher", seed, np.full(EPOCHS, 0.9), velocity=velocity)
+            for method in ("plain", "her"):
+                write_run(tmp_path, "dy-reaching", method, seed, np.full(EPOCHS, 0.6), velocity=velocity)
+        for method in ("plain", "her", "dense", "dense2", "dher"):
+            slow = np.concatenate([np.full(10, 0.02), np.full(EPOCHS - 10, 0.5)])
+            write_run(tmp_path, "dy-pushing", method, seed, slow, velocity=0.011)
+    claims, _ = _claims_on(tmp_path, ("3c", "4", "5"))
+    assert [t.test.label for t in claims[9].tests] == ["fig 4: DHER - DDPG > 0.1", "fig 4: DHER - DDPG+HER > 0.1",
+                                                       "fig 5: DHER - DDPG > 0.1", "fig 5: DHER - DDPG+HER > 0.1"]
+    assert claims[9].verdict == "supported" and claims[10].verdict == "supported"
+    assert [t.test.label for t in claims[10].tests][-1] == "3c: early AUC DHER < 0.05"
+    assert claims[9].reading_headline("as published").startswith("inconclusive (no data")  # no published cells
+
+
+def test_claim_12_waits_for_the_long_grid_and_then_gets_its_verdict(tmp_path):
+    for seed in range(3):
+        write_run(tmp_path, "dy-pushing", "dher", seed, rising(0.9, 20, seed, n=150), velocity=0.011, epochs=150)
+        write_run(tmp_path, "dy-pushing", "her", seed, rising(0.4, 20, seed, n=150), velocity=0.011, epochs=150)
+    claims, _ = _claims_on(tmp_path)
+    assert [t.verdict for t in claims[12].tests] == ["supported", "no data"]  # DDPG's long runs come last
+    assert claims[12].headline == ("inconclusive (no data: fewer than 2 complete seeds in fig long (DDPG); tests "
+                                   "with data: 1 of 2, 1 supported)")
+    for seed in range(3):
+        write_run(tmp_path, "dy-pushing", "plain", seed, np.full(150, 0.05), velocity=0.011, epochs=150)
+    claims, _ = _claims_on(tmp_path)
+    assert claims[12].verdict == "supported" and not claims[12].alternatives
+    assert "thousands of iterations" in claims[12].claim.text and "2,000 updates" in claims[12].claim.reading
+
+
+def test_the_mixed_reading_takes_only_ddpg_her_as_published(tmp_path):
+    """DDPG and DDPG+HER tie with DHER at 1.00 live and fail as published; the dense baselines fail both ways.
+    Like for like, DHER does not beat them (claim 1 contradicted by the ties), as published it beats all four;
+    mixed, DDPG is live: contradicted again, and DDPG beats DDPG+HER (claim 2) in the mixed reading only."""
+    from dherbench.analysis.claims import CLAIMS, MIXED, PUBLISHED, READINGS
+
+    levels = {("dher", None): 1.0, ("plain", None): 1.0, ("her", None): 1.0, ("plain", "initial"): 0.0,
+              ("her", "initial"): 0.0, ("dense", None): 0.0, ("dense2", None): 0.0, ("dense", "initial"): 0.0,
+              ("dense2", "initial"): 0.0}
+    for task in ("dy-reaching", "dy-circling", "dy-pushing"):
+        for (method, view), level in levels.items():
+            for seed in range(2):
+                write_run(tmp_path, task, method, seed, np.full(EPOCHS, level), velocity=0.011,
+                          hyperparameters={"goal_view": view} if view else {})
+    claims, _ = _claims_on(tmp_path, ("3a", "3b", "3c", "4", "5"))
+    assert READINGS.index(MIXED) == 2
+    assert [claims[1].reading_headline(r) for r in ("like for like", "as published", MIXED)] == \
+        ["contradicted", "supported", "contradicted"]
+    assert [claims[2].reading_headline(r) for r in ("like for like", "as published", MIXED)] == \
+        ["contradicted", "contradicted", "supported"]
+    assert claims[3].reading_headline(MIXED) == claims[3].headline == "supported"  # the dense baselines live
+    by_number = {c.number: c for c in CLAIMS}
+    mixed_cells = {cell for n in (1, 2, 3, 6, 9, 10) for r in by_number[n].alternatives if r.name == MIXED
+                   for t in r.tests for cell in (*t.a, *t.b)}
+    assert {c[1] for c in mixed_cells if len(c) == 3} == {"her"} and all(c[2] == PUBLISHED for c in mixed_cells
+                                                                        if len(c) == 3)
+    assert ("5", "plain") in mixed_cells and ("5", "her", PUBLISHED) in mixed_cells
+
+
+def test_the_as_published_reading_is_decided_again_with_last_step_success(tmp_path):
+    """Both baselines as published reach the goal at some step of every episode (any-step 1.00, a tie with DHER)
+    but end there in 40% (last-step 0.40): counted as stock Baselines logged them, DHER beats them."""
+    from dherbench.analysis.last_step import SCORINGS, published_results, section_lines
+
+    for seed in range(2):
+        write_run(tmp_path, "dy-reaching", "dher", seed, np.ones(EPOCHS), velocity=0.011)
+        for method in ("plain", "her"):
+            write_run(tmp_path, "dy-reaching", method, seed, np.ones(EPOCHS), velocity=0.011,
+                      hyperparameters={"goal_view": "initial"}, final_curve=np.full(EPOCHS, 0.4))
     figures = {"3a": figure_data(load(tmp_path), FIGURES["3a"])}
-    tie = evaluate_test(Test("3a: DHER > DDPG+HER", "greater", "final", (("3a", "dher"),), (("3a", "her"),)), figures)
-    assert (tie.verdict, tie.warnings) == ("inconclusive", ["a tie: every run on both sides scores 1.00"])
+    label = "3a: DHER > DDPG+HER as published"
+    verdicts = [{r.test.label: r.verdict for r in published_results(figures, which)[0].tests}[label]
+                for _, _, which in SCORINGS]
+    assert verdicts == ["contradicted", "supported", "supported"]
+    text = "\n".join(section_lines(figures))
+    assert "## The as-published reading with last-step success" in text
+    assert f"| baselines at the last step | {label} | final success | 0.60 [0.60, 0.60] |" in text
+
+
+def test_iqm_is_shown_from_4_seeds_and_tables_print_two_decimals(tmp_path):
+    from dherbench.analysis.markdown import figure_table, format_test
+    from dherbench.analysis.verdicts import evaluate_test
+
+    for seed in range(4):
+        write_run(tmp_path, "dy-reaching", "dher", seed, np.full(EPOCHS, 0.5 + 0.1 * seed), velocity=0.011)
+        if seed < 3:
+            write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.1234), velocity=0.011)
+    data = figure_data(load(tmp_path), FIGURES["3a"])
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in figure_table(data)}
+    assert "IQM (from 4 seeds)" in rows["method"]
+    assert rows["DHER"].startswith("| DHER | 4 / 5 | 0.65 [") and rows["DHER"].split(" | ")[3].startswith("0.65 [")
+    assert rows["DDPG+HER (live goal)"].startswith("| DDPG+HER (live goal) | 3 / 5 | 0.12 [0.12, 0.12] | - |")
+    from dherbench.analysis.claims import Test
+
+    row = format_test(evaluate_test(Test("3a: DHER > DDPG+HER", "greater", "final", (("3a", "dher"),),
+                                         (("3a", "her"),)), {"3a": data}))
+    assert "| 0.53 [" in row and "0.527" not in row

@@ -114,6 +114,30 @@ def test_status_of_a_grid_with_variants_names_each_runs_variant_whole_in_a_pipe(
         assert line.split()[3] == (row["variant"] or "0.011"), line  # the grid's own cell: an empty variant
 
 
+def test_a_grid_in_a_log_gets_a_line_per_finished_run_and_a_heartbeat(tmp_path, monkeypatch):
+    """Outside a terminal the progress display prints plain lines: each finished run by its cell, then, every
+    HEARTBEAT_S, the headline with what is running."""
+    import io
+
+    from rich.console import Console
+
+    from dherbench.experiment.grid import expand_cells, load_grid
+    from dherbench.progress import GridProgress, cell_name
+
+    grid = load_grid("goalview")
+    cells, _ = expand_cells(grid, smoke=True)
+    todo = [run for _, run in cells][:3]
+    readings = {run.run_id: grid.reading(cell.method, cell.variant) for cell, run in cells}
+    log = io.StringIO()
+    monkeypatch.setattr(GridProgress, "HEARTBEAT_S", 0.0)
+    with GridProgress(Console(file=log, width=200), "goalview (smoke)", todo, tmp_path, 2, readings) as progress:
+        progress.update({"finished": [{"run_id": todo[0].run_id, "status": "done", "seconds": 90.0}], "pending": 2})
+    first, beat = log.getvalue().splitlines()
+    assert first == f"[1/3] done     {todo[0].run_id}  {cell_name(todo[0], readings)}  1.5 min wall"
+    assert readings[todo[0].run_id] and f" {todo[0].method} ({readings[todo[0].run_id]}) " in first
+    assert beat.startswith("goalview (smoke): done 1/3, running 0, failed 0, ETA ") and beat.endswith("; running: ")
+
+
 def test_runs_of_one_task_method_velocity_and_seed_are_told_apart_as_they_finish(tmp_path):
     """A grid with a variant: each finished run's line says which of its method's cells it is, as the legend does."""
     (tmp_path / "two.toml").write_text('tasks = ["dy-snake"]\nmethods = ["plain"]\nbase_label = "Huber loss"\n'
@@ -130,6 +154,21 @@ def test_runs_of_one_task_method_velocity_and_seed_are_told_apart_as_they_finish
 def test_status_without_variants_has_no_variant_column(results):
     header = _invoke("status", "--results", str(results)).output.splitlines()[1]
     assert header.split() == ["run_id", "task", "method", "velocity", "seed", "state", "epochs", "CPU", "time"]
+
+
+def test_status_prints_the_status_that_inventory_builds(results):
+    """The command lays out ``inventory.Status`` as it is: its JSON, a table row per ``StatusRow``, its tally."""
+    from dherbench.experiment.inventory import stored_status
+
+    built = stored_status(results)
+    assert json.loads(_invoke("status", "--results", str(results), "--json").output) == json.loads(
+        json.dumps(built.json()))
+    lines = _invoke("status", "--results", str(results)).output.splitlines()
+    assert lines[0] == f"{built.name}: {len(built.rows)} runs" and lines[-1] == built.tally()
+    assert built.tally().startswith("2 done; ") and not built.has_variants
+    assert lines[1].split() == " ".join(built.columns()).split()
+    for row, line in zip(built.rows, lines[2:]):
+        assert line.split()[:3] == list(row.cells(built.has_variants)[:3]) and f" {row.state.state} " in line
 
 
 def _committed(task, method, seed, hyperparameters=None, env_kwargs=None):

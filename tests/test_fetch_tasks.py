@@ -64,6 +64,34 @@ def test_same_seed_same_trajectory_and_pickle(task):
     assert all(np.array_equal(x, y) for x, y in zip(a, c))
 
 
+# Every constructor parameter off its default, and a keyword the task passes on to gymnasium-robotics' parent.
+_OFF_DEFAULT = {
+    "dy-reaching": dict(velocity=0.005, reward_type="dense", distance_threshold=0.02, freeze="off", goal_start="ours",
+                        direction=(1.0, 1.0, 0.0), start_jitter=0.05, horizon=40),
+    "dy-circling": dict(velocity=0.02, reward_type="dense2", distance_threshold=0.02, freeze="permanent",
+                        goal_start="ours", radius=0.08, center_jitter=0.02, speed_unit="arc", horizon=40),
+    "dy-pushing": dict(velocity=0.005, reward_type="dense", distance_threshold=0.02, freeze="off", goal_start="ours",
+                       direction=(0.0, -1.0, 0.0), start_jitter=0.10, horizon=40),
+}
+
+
+@pytest.mark.parametrize("task", FETCH)
+def test_a_fetch_task_unpickles_to_an_env_built_with_every_one_of_its_arguments(task):
+    """Pickling rebuilds the env from its constructor's arguments by name (``EzPickle``): each one, and a keyword
+    for the parent, comes back as given, and the clone runs the episode the original runs."""
+    kwargs = _OFF_DEFAULT[task]
+    assert set(kwargs) == set(TASKS[task].parameters()), "a new parameter: give it an off-default value here"
+    env = make_env(task, **kwargs, width=64, height=48).unwrapped
+    clone = pickle.loads(pickle.dumps(env))
+    assert type(clone) is type(env) and clone is not env
+    assert clone._ezpickle_kwargs == {**kwargs, "width": 64, "height": 48} and not clone._ezpickle_args
+    for name, value in kwargs.items():
+        assert getattr(clone, name) == getattr(env, name) == value, name
+    assert (clone.width, clone.height) == (64, 48)
+    paths = [_goal_path(e, seed=5, steps=10) for e in (env, clone)]
+    assert np.array_equal(*paths)
+
+
 @pytest.mark.parametrize("task", FETCH)
 @pytest.mark.parametrize("velocity", [0.001, 0.011])
 def test_goal_moves_exactly_velocity_per_step(task, velocity):

@@ -286,7 +286,8 @@ def test_grid_file_with_a_wrong_type_names_file_key_and_allowed_values(stored_ru
      'hyperparameters = { goal_view = "initial" }\n', "'variants.p.label' must be a string"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\n', "'variants.p' sets nothing"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\ncolour = "red"\n',
-     "unknown keys ['colour'] in 'variants.p'; valid keys: description, env_kwargs, hyperparameters, label, methods"),
+     "unknown keys ['colour'] in 'variants.p'; valid keys: algo, description, env_kwargs, hyperparameters, label, "
+     "methods"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\nvariants = 3\n', "'variants' must be a table of [variants.NAME]"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\nhyperparameters = { goal_view = "peek" }\n',
      "unknown goal_view 'peek'; choose one of live, initial"),

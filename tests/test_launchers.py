@@ -160,3 +160,39 @@ def test_ray_address_of_something_that_is_not_a_ray_head_is_one_line(tmp_path):
     assert result.stderr.startswith(f"error: --address 127.0.0.1:{port}: "), result.stderr
     assert "cannot join that Ray cluster" in result.stderr or "no Ray head answered there within" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("fields, message", [
+    (dict(launcher="pbs"), "unknown launcher 'pbs'; choose one of local, ray, slurm"),
+    (dict(jobs=0), "jobs must be an integer >= 1, got 0"),
+    (dict(jobs=1.5), "jobs must be an integer >= 1, got 1.5"),
+    (dict(jobs=True), "jobs must be an integer >= 1, got True"),
+])
+def test_launch_options_are_checked_once_when_made(fields, message):
+    from dherbench.experiment.launchers import LaunchOptions
+
+    with pytest.raises(ValueError) as error:
+        LaunchOptions(**fields)
+    assert str(error.value) == message
+    with pytest.raises(ValueError) as error:  # launch's fields by name build the same options
+        launch([], ".", **fields)
+    assert str(error.value) == message
+
+
+def test_launch_options_count_the_workers_and_are_given_one_way(tmp_path):
+    import os
+
+    from dherbench.experiment.launchers import LaunchOptions
+
+    assert LaunchOptions(jobs=3.0).jobs == 3 and LaunchOptions(jobs=3).workers == 3
+    assert LaunchOptions().workers == (os.cpu_count() or 1)
+    with pytest.raises(TypeError, match="not both"):
+        launch([], tmp_path, LaunchOptions(), jobs=2)
+    assert launch([], tmp_path, LaunchOptions(launcher="ray")) == []  # nothing to run: no Ray is started
+
+
+def test_run_with_a_bad_job_count_fails_in_one_line_before_planning(tmp_path):
+    result = CliRunner().invoke(app, ["run", "herplus", "--smoke", "--jobs", "0", "--results", str(tmp_path / "r")])
+    assert result.exit_code == 2
+    assert result.output == "error: jobs must be an integer >= 1, got 0\n"
+    assert not (tmp_path / "r").exists()  # refused before the results folder is probed

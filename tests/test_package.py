@@ -16,7 +16,8 @@ from dherbench.cli import app
 from dherbench.experiment import grid
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_GRIDS = ("arc", "fig3", "full", "goalview", "herplus", "snake", "velocity")
+PAPER_GRIDS = ("arc", "fig3", "freeze", "full", "goalview", "herplus", "learners", "long", "nextgoal", "search",
+               "snake", "velocity")
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +63,7 @@ def test_installed_wheel_runs_the_cli_from_another_directory(wheel, tmp_path):
     assert "fig3: 135 runs" in plan.stdout
     unknown = dherbench_cli("run", "fig9")
     assert unknown.returncode == 2
-    assert "choose one of arc, fig3, full, goalview, herplus, snake, velocity or give a path" in unknown.stderr
+    assert f"choose one of {', '.join(PAPER_GRIDS)} or give a path" in unknown.stderr
 
 
 def test_version_is_single_sourced():

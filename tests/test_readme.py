@@ -1,11 +1,15 @@
-"""README's Python examples run as they are written, so editing README cannot silently break them."""
+"""README's Python examples run as they are written, and docs/running.md lists every shipped grid, so neither
+can silently go stale."""
 
 import re
 from pathlib import Path
 
 import pytest
 
+from dherbench.experiment.grid import available_grids
+
 README = Path(__file__).resolve().parents[1] / "README.md"
+RUNNING = README.parent / "docs" / "running.md"
 BLOCKS = re.findall(r"^```python\n(.*?)^```$", README.read_text(encoding="utf-8"), flags=re.S | re.M)
 
 
@@ -20,3 +24,12 @@ def test_readme_shows_dher_in_your_own_code():
 def test_readme_python_block_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # an example that writes files writes them here
     exec(compile(code, f"README.md python block", "exec"), {"__name__": "__readme__"})
+
+
+def test_running_md_lists_every_shipped_grid():
+    """docs/running.md's table of grids names every grid in dherbench/sweeps/ and no other: a new grid file that
+    is not described there fails here."""
+    text = RUNNING.read_text(encoding="utf-8")
+    table = text[text.index("| grid | what it runs |"):].split("\n\n", 1)[0]
+    listed = re.findall(r"^\| `([\w-]+)` \|", table, flags=re.M)
+    assert sorted(listed) == available_grids(), "list each grid in docs/running.md's table, with its description"

@@ -10,7 +10,7 @@ from dherbench.analysis.figures import mean_interval
 from dherbench.analysis.sweep_figure import scores, sweep_data, sweep_figure_spec, sweep_table
 from dherbench.cli import app
 from dherbench.experiment.grid import expand, load_grid, sweep_grid
-from test_analysis import _has_colour, _variance, write_run
+from test_analysis import EPOCHS, _has_colour, _variance, write_run
 
 
 def test_the_default_sweep_is_the_velocity_grid_and_options_narrow_it():
@@ -31,9 +31,9 @@ def test_the_sweep_figure_draws_each_cell_against_speed_with_the_report_s_scores
     levels = {0.001: 1.0, 0.011: 0.8, 0.016: 0.4}
     for velocity, level in levels.items():
         for seed in range(3):
-            write_run(tmp_path, "dy-reaching", "dher", seed, np.full(10, level - 0.05 * seed), velocity=velocity)
-            write_run(tmp_path, "dy-reaching", "her", seed, np.linspace(0.0, level, 10), velocity=velocity)
-            write_run(tmp_path, "dy-reaching", "her", seed, np.zeros(10), velocity=velocity,
+            write_run(tmp_path, "dy-reaching", "dher", seed, np.full(EPOCHS, level - 0.05 * seed), velocity=velocity)
+            write_run(tmp_path, "dy-reaching", "her", seed, np.linspace(0.0, level, EPOCHS), velocity=velocity)
+            write_run(tmp_path, "dy-reaching", "her", seed, np.zeros(EPOCHS), velocity=velocity,
                       hyperparameters={"goal_view": "initial"})
     data = sweep_data(load(tmp_path), FIGURES["velocity"])
     assert list(data.points) == [0.001, 0.011, 0.016] and data.partial

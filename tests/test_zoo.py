@@ -107,6 +107,37 @@ def test_one_file_serves_ddpg_and_td3():
         zoo.Entries("dherbench.zoo.ppo")
 
 
+@pytest.mark.parametrize("algo, module", [("td3", "dherbench.zoo"), ("sac", "dherbench.zoo.sac")])
+def test_the_zoo_files_for_td3_and_sac_give_the_learners_grids_settings(algo, module):
+    """learners.toml's DHER cell of TD3 (served by ``dherbench.zoo``, which DDPG and TD3 share) and of SAC
+    (``dherbench.zoo.sac``) against the zoo entry for Dy-Pushing: every argument SB3's class takes, the action
+    noise, the schedule, the task parameters and the replay buffer. Different on purpose, as the zoo's module
+    docstring says: the normaliser (the zoo's VecNormalize over raw steps; the grid runs the companion's, Baselines
+    HER's). The grid's HER cells have no dherbench zoo file: the zoo's own HerReplayBuffer is SB3's sampling."""
+    from dherbench.experiment.config import canonical
+    from dherbench.experiment.grid import expand_cells, load_grid
+
+    cells, _ = expand_cells(load_grid("learners"))
+    config = next(c for cell, c in cells if c.algo == algo and c.method == "dher" and c.seed == 0)
+    effective, task = config.effective(), get_task(config.task)
+    assert algo in served(module, task)
+    entry = importlib.import_module(module).hyperparams[task.env_id]
+    stock = inspect.signature(zoo.stock_class(algo).__init__).parameters
+    arguments = effective["algorithm"]["arguments"]
+    for name in set(arguments) & set(stock):
+        assert canonical(entry.get(name, stock[name].default)) == canonical(arguments[name]), name
+    assert set(arguments) - set(stock) == {"flush_subnormals"}  # off, as SB3's classes run
+    assert entry["n_envs"] == effective["algorithm"]["n_envs"]
+    assert entry.get("noise_std") == effective["algorithm"]["noise_std"]
+    schedule = effective["schedule"]
+    assert entry["n_timesteps"] == schedule["epochs"] * schedule["episodes_per_epoch"] * schedule["horizon"]
+    assert "env_kwargs" not in entry and effective["task"]["parameters"] == {
+        **task.parameters(), "velocity": 0.011, "reward_type": "sparse"}  # every task parameter at its default
+    assert load_class(entry["replay_buffer_class"]) is REPLAYS["dher"].cls
+    assert entry["replay_buffer_kwargs"] == {**effective["replay"]["options"], "seed": None}
+    assert effective["algorithm"]["normalizer"]["kind"] == "baselines" and entry["normalize"] == ALGOS[algo].normalizer
+
+
 def test_a_wrong_algo_stops_naming_the_file_that_serves_it():
     from stable_baselines3 import DDPG, SAC
 

@@ -12,8 +12,9 @@ line style and markers, so identical curves stay visible; a method's variants
 in its grid (``[variants.NAME]``) are drawn in the method's colour with a line
 style of their own, and the legend names them. A figure may instead draw one
 panel per value of a setting (``FigureSpec.line_by``: Dy-Snake's TD loss, Huber
-| squared), side by side on a shared y axis, each method in the same colour and
-style in every panel. A curve may be smoothed over a window of
+| squared; the learner, DDPG | TD3 | SAC, where a grid's variants train other
+algorithms, each learner's runs selected on their own), side by side on a shared
+y axis, each method in the same colour and style in every panel. A curve may be smoothed over a window of
 points (a figure's default, or ``--smooth``); the caption names the window, and
 scores are always computed unsmoothed. The grid a figure comes from says which cells and seeds it
 should have; missing ones are listed and the figure's title says "partial".
@@ -25,14 +26,16 @@ the numbers in the report use complete runs only.
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from ..baselines.methods import METHODS
+from ..baselines.methods import ALGOS, METHODS
+from ..checks import check_integer
 from ..environments import get_task
 from ..experiment.config import stored_env_kwargs
 from . import stats
@@ -78,9 +81,11 @@ class FigureSpec:
     smooth: int = 1  # default smoothing window, in points (1: none)
     tasks: tuple[str, ...] = ()  # a final-success figure's tasks (each at ``velocity``)
     # (hyperparameter, its values): one panel per value, in this order, each holding the cells at that value
-    # (the first is the default, for cells that do not set it)
+    # (the first is the default, for cells that do not set it); ("algo", ...): one per learner (``learners_data``)
     line_by: tuple[str, tuple[str, ...]] | None = None
     velocities: tuple[float, ...] = ()  # a sweep figure's (``sweep_figure``): results of ``task`` against these
+    marks: tuple[tuple[float, str], ...] = ()  # (x, label): vertical lines a curve figure draws (a budget's end)
+    caption: str = ""  # said under the figure and in its report section (what in it is not the paper's)
 
     @property
     def kind(self) -> str:
@@ -92,6 +97,8 @@ class FigureSpec:
 _FIG3 = ("plain", "her", "dense", "dense2", "dher")
 _ARC = ("plain", "her", "dher")  # Figure 3b read as a speed: the paper's sparse baselines beside DHER
 _TD_LOSS = ("td_loss", ("huber", "squared"))  # Dy-Snake's DQN in both readings (snake.toml, herplus.toml)
+_HERPLUS_ADDED = ("HER+ here is this project's addition: the paper runs HER+ on Dy-Snake only (Figure 7); on "
+                  "Dy-Reaching it runs the goal's known straight-line law backwards.")
 FIGURES: dict[str, FigureSpec] = {
     f.id: f
     for f in (
@@ -101,10 +108,16 @@ FIGURES: dict[str, FigureSpec] = {
         FigureSpec("3b-arc", "Figure 3b read as a speed: Dy-Circling, 0.011 m of arc per step", "arc", "dy-circling",
                    0.011, _ARC),
         FigureSpec("3c", "Figure 3c: Dy-Pushing, v = 0.011", "fig3", "dy-pushing", 0.011, _FIG3),
+        # Figure 3c's baselines and DHER at three times the companion's 50 epochs (long.toml): do they catch up?
+        FigureSpec("long", "Dy-Pushing, v = 0.011, 150 epochs: do the baselines catch up?", "long",
+                   "dy-pushing", 0.011, ("plain", "her", "dher"), marks=((50, "the companion's 50 epochs"),)),
+        # Figure 3c's DDPG+HER and DHER (the same runs) beside TD3 and SAC with both buffers (learners.toml)
+        FigureSpec("learners", "Does DHER still matter with TD3 and SAC? Dy-Pushing, v = 0.011", "learners",
+                   "dy-pushing", 0.011, ("her", "dher"), line_by=("algo", ("ddpg", "td3", "sac"))),
         FigureSpec("4", "Figure 4: Dy-Reaching, low velocity v = 0.001", "velocity", "dy-reaching", 0.001,
-                   ("plain", "her", "herplus", "dher")),
+                   ("plain", "her", "herplus", "dher"), caption=_HERPLUS_ADDED),
         FigureSpec("5", "Figure 5: Dy-Reaching, high velocity v = 0.016", "velocity", "dy-reaching", 0.016,
-                   ("plain", "her", "herplus", "dher")),
+                   ("plain", "her", "herplus", "dher"), caption=_HERPLUS_ADDED),
         # Dy-Snake: 10 test episodes per point, so a point moves in steps of 0.1: drawn smoothed over 5 points
         FigureSpec("6", "Figure 6: Dy-Snake", "snake", "dy-snake", None, _FIG3, x="episodes", algo_label="dqn",
                    smooth=5, line_by=_TD_LOSS),
@@ -112,13 +125,15 @@ FIGURES: dict[str, FigureSpec] = {
                    ("plain", "herplus", "dher"), x="episodes", algo_label="dqn", smooth=5, line_by=_TD_LOSS),
         FigureSpec("velocity", "Velocity sweep: Dy-Reaching, final success and AUC against the goal's speed",
                    "velocity", "dy-reaching", None, ("plain", "her", "herplus", "dher"),
-                   velocities=(0.001, 0.011, 0.016)),
+                   velocities=(0.001, 0.011, 0.016), caption=_HERPLUS_ADDED),
         FigureSpec("goalview", "Goal-view hypothesis: final success, baselines live and as published",
                    "goalview", None, 0.011, ("plain", "her", "dense", "dense2", "dher"), tasks=("dy-reaching", "dy-circling",
                                                                             "dy-pushing")),
         FigureSpec("goalview-arc", "Goal-view hypothesis, Figure 3b read as a speed: final success, baselines live "
                    "and as published", "arc", None, 0.011, _ARC, tasks=("dy-circling",)),
-        FigureSpec("overview", "Overview: final test success per method, task and velocity", "full"),
+        FigureSpec("overview", "Overview: final test success per method, task and velocity", "full",
+                   caption="Its grid, `full`, is this project's cross product of every task, method and velocity: "
+                   "the paper's own grid is Figures 3 to 7."),
     )
 }
 
@@ -176,12 +191,15 @@ def _expected_for(cells: dict, task: str, velocity: float, method: str, variant:
 
 
 def grid_request(grid, task: str) -> dict | None:
-    """The overrides a grid's own cells of ``task`` carry (what ``select`` prefers)."""
+    """The overrides and schedule a grid's own cells of ``task`` carry (what ``select`` prefers): Figure 3c's
+    50-epoch runs and long.toml's 150-epoch runs of the same cells each go to their own figure."""
     if grid is None:
         return None
     applies = get_task(task).grid_env_kwargs
+    # the algorithm is a field of the request like the schedule's: TD3's runs of a cell are not DDPG's
     return {"hyperparameters": dict(grid.hyperparameters),
-            "env_kwargs": stored_env_kwargs(task, grid.env_kwargs) if applies else {}}
+            "env_kwargs": stored_env_kwargs(task, grid.env_kwargs) if applies else {},
+            "schedule": {**dict(grid.schedule), "algo": grid.algo_for(task)}}
 
 
 def figure_cells(spec: FigureSpec, grid) -> list[tuple[str, object]]:
@@ -230,6 +248,7 @@ class MethodData:
     variant_index: int = -1  # which of the method's variants (its line style); -1: the method's own
     settings: dict = field(default_factory=dict)  # the variant's hyperparameters ({}: the grid's own cell)
     reading: str = ""  # the legend's name for which of the method's cells it is (``cell_reading``)
+    algo: str | None = None  # the learner a cell of ``Grid.learners`` trains with (legends name it); None: the figure's
 
     @property
     def missing(self) -> list[int]:
@@ -343,6 +362,8 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None,
         raise ValueError(f"figure {spec.id} has no curves of its own; use overview_data or final_data")
     velocity = default_velocity(task) if spec.velocity is None else spec.velocity
     grid = figure_grid(spec.grid)
+    if grid is not None and grid.learners:  # cells of several algorithms: each learner's runs selected apart
+        return learners_data(frame, spec, grid, task, smoke)
     cells = figure_cells(spec, grid)
     variants = {m: grid.variants_of(m) for m in spec.methods} if grid is not None else {}
     selection = select(frame, task, velocity, spec.methods, variants, grid_request(grid, task))
@@ -365,6 +386,48 @@ def figure_data(frame: pd.DataFrame, spec: FigureSpec, task: str | None = None,
         notes += [f"run {r.run_id} ({r.method}, seed {r.seed}) failed at epoch {r.epochs_done} of {r.epochs_planned}"
                   for r in failed.itertuples()]
     return FigureData(spec, velocity, methods, selection, notes)
+
+
+def learners_data(frame: pd.DataFrame, spec: FigureSpec, grid, task: str | None = None,
+                  smoke: bool | None = None) -> FigureData:
+    """A figure of a grid whose variants train other algorithms (``Grid.learners``, learners.toml). Runs of two
+    algorithms are two experiments, so each learner's cells are ``figure_data`` of ``Grid.of_learner`` (its runs
+    selected on their own), then joined: a learner variant's cells carry its name as their variant, every cell
+    its algorithm in ``settings`` (``line_by = ("algo", ...)`` draws a panel per learner) and in its legend."""
+    parts, methods, notes = [], [], []
+    for learner in (None, *grid.learners):
+        sub = grid.of_learner(learner)
+        algo = sub.algo_for(task or spec.task)
+        kept = tuple(m for m in spec.methods if m in sub.methods)
+        mine = frame[frame["algo"] == algo] if not frame.empty else frame  # another learner's runs are not left out
+        part = figure_data(mine, replace(spec, grid=sub, methods=kept), task, smoke)
+        label = learner.label if learner is not None else grid.base_label or ALGOS[algo].label
+        for m in part.methods:
+            name = legend_name(m.method, algo)
+            shown = m.reading if label in name else f"{m.reading}, {label}" if m.reading else label
+            methods.append(replace(m, legend=f"{name} ({shown})" if shown else name,
+                                   variant=learner.name if learner is not None else m.variant,
+                                   settings={**m.settings, "algo": algo},
+                                   reading=f"{m.reading}, {label}" if m.reading else label, algo=algo))
+        notes += [f"{label}: {note}" for note in part.notes]
+        if part.selection is not None and part.selection.schedule is not None:
+            tag = learner.name if learner is not None else ""
+            parts.append(replace(part.selection, frame=part.selection.frame.assign(
+                variant=part.selection.frame["variant"].replace("", tag) if tag else part.selection.frame["variant"])))
+    velocity = default_velocity(task or spec.task) if spec.velocity is None else spec.velocity
+    return FigureData(spec, velocity, methods, joint_selection(parts), notes)
+
+
+def joint_selection(parts: list[Selection]) -> Selection | None:
+    """Several learners' selections as one: their rows, and a schedule key holding what they share, with the
+    algorithms listed ("ddpg, td3, sac": what a figure's schedule line names); None when no part has runs."""
+    if not parts:
+        return None
+    keys = [json.loads(p.schedule) for p in parts]
+    shared = {k: v for k, v in keys[0].items() if all(key.get(k) == v for key in keys[1:])}
+    shared["algo"] = ", ".join(str(key.get("algo")) for key in keys)
+    return Selection(pd.concat([p.frame for p in parts], ignore_index=True),
+                     json.dumps(shared, sort_keys=True, default=str), [line for p in parts for line in p.ignored])
 
 
 def figure_state(data) -> str:
@@ -452,9 +515,8 @@ def smoothed(matrix: np.ndarray, window: int) -> np.ndarray:
 
 
 def check_smooth(window) -> int:
-    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-        raise ValueError(f"smooth must be a whole number of points >= 1 (1: no smoothing), got {window!r}")
-    return window
+    """The number of points a curve is averaged over (1: no smoothing)."""
+    return check_integer("smooth", window)
 
 
 def _smoothing_note(data: FigureData, window: int) -> str:
@@ -489,6 +551,8 @@ def curve_panels(data: FigureData) -> list[tuple[str, list[MethodData]]]:
     for v in grid.variants if grid is not None else ():
         if set(v.hyperparameters) == {name} and not v.env_kwargs:  # a variant that sets only the panels' setting
             titles.setdefault(v.hyperparameters[name], v.label)
+        if v.algo and name == "algo":  # a learner's panel (``learners_data``)
+            titles.setdefault(v.algo, v.label)
     return [(titles.get(v, f"{name}={v}"), cells) for v, cells in by_value.items() if cells]
 
 
@@ -498,7 +562,7 @@ def panel_legend(m: MethodData, algo: str, panel: str) -> str:
     if not panel:
         return m.legend
     reading = "" if m.reading == panel else m.reading.removesuffix(f", {panel}")
-    name = legend_name(m.method, algo)
+    name = legend_name(m.method, m.algo or algo)
     return f"{name} ({reading})" if reading else name
 
 
@@ -519,7 +583,7 @@ def plot_curves(data: FigureData, path: Path, smooth: int | None = None) -> None
         ax.set_title(panel or title, fontsize=10 if panel else 11)
         _draw_curves(ax, data, cells, window, panel if len(panels) > 1 else "")
     axes[0].set_ylabel("test success rate")
-    note = _footnote([_smoothing_note(data, window), data.summary()] + data.notes)
+    note = _footnote([data.spec.caption, _smoothing_note(data, window), data.summary()] + data.notes)
     lines = note.count("\n") + 1 if note else 0
     if note:
         fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
@@ -560,6 +624,9 @@ def _draw_curves(ax, data: FigureData, cells: list[MethodData], window: int, pan
         ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.45")
         ax.set_xticks([])
     drawn = [m for m in cells if m.run_ids]
+    if not drawn and not data.empty:  # a panel whose cells have no runs yet, beside panels that have some
+        ax.text(0.5, 0.5, "no runs yet", transform=ax.transAxes, ha="center", va="center", fontsize=16, color="0.45")
+        ax.set_xticks([])
     for k, m in enumerate(drawn):
         mean, low, high, _ = band(smoothed(m.matrix, window))
         seeds = data.seeds_label(m)  # the caption gives the common count and the band
@@ -574,6 +641,12 @@ def _draw_curves(ax, data: FigureData, cells: list[MethodData], window: int, pan
                 markerfacecolor=face or color, markevery=(k % step, step), zorder=3 + k)
         if np.isfinite(low).any():
             ax.fill_between(m.x, low, high, color=color, alpha=0.2, lw=0)
+    for x, label in data.spec.marks:  # drawn over the whole planned length, so the mark sits where it belongs
+        planned = data.selection.runs["epochs_planned"].max() if data.selection is not None and not data.empty else x
+        ax.set_xlim(0, max(float(planned), float(x)) * 1.02)
+        ax.axvline(x, color="0.35", lw=1.0, linestyle=(0, (4, 3)), zorder=2)
+        ax.annotate(label, (x, 0.5), xytext=(-3, 0), textcoords="offset points", fontsize=7, color="0.3",
+                    va="center", ha="right", rotation=90)
     if data.spec.x == "epochs" or data.empty:
         from matplotlib.ticker import MaxNLocator
 
@@ -672,7 +745,8 @@ def plot_overview(data: OverviewData, path: Path) -> None:
     if data.empty:
         ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", fontsize=22, color="0.35")
     footer = (f"final success: mean over the last {FINAL_FRACTION:.0%} of epochs of complete runs; n = complete / "
-              "expected seeds; grey: no complete run. DDPG on the robotic tasks, DQN on Dy-Snake.")
+              "expected seeds; grey: no complete run. DDPG on the robotic tasks, DQN on Dy-Snake. "
+              + FIGURES["overview"].caption.replace("`", ""))
     fig.text(0.01, 0.01, footer, fontsize=6.5, color="0.3", va="bottom", ha="left", wrap=True)
     fig.subplots_adjust(left=0.2, right=0.95, top=0.92, bottom=0.16)
     try:

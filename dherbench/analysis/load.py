@@ -286,8 +286,8 @@ def _as_stored(task: str, variants) -> tuple:
 
 
 def _requested(key: str, request: dict | None) -> bool:
-    """Whether a schedule's request carries the grid's own overrides (with ``--smoke``'s added, for a smoke run);
-    True for any schedule when there is no grid to match."""
+    """Whether a schedule's request carries the grid's own overrides and schedule (with ``--smoke``'s added, for a
+    smoke run); True for any schedule when there is no grid to match."""
     from ..baselines.methods import ALGOS
 
     if request is None:
@@ -296,7 +296,10 @@ def _requested(key: str, request: dict | None) -> bool:
     algo = ALGOS.get(str(d.get("algo")))
     smoke = algo.smoke.get("hyperparameters", {}) if algo is not None else {}
     hyper = dict(request.get("hyperparameters") or {})
-    return _same(d.get("env_kwargs") or {}, request.get("env_kwargs") or {}) and any(
+    # the grid's schedule (its smoke form's where that sets the value); a key it leaves out takes any value
+    schedule = all(d.get(k) in (v, algo.smoke.get(k) if algo is not None else v)
+                   for k, v in (request.get("schedule") or {}).items())
+    return schedule and _same(d.get("env_kwargs") or {}, request.get("env_kwargs") or {}) and any(
         _same(d.get("hyperparameters") or {}, h) for h in (hyper, {**hyper, **smoke}))
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import check_integer
 from ..experiment import store
 
 DEFAULT_NAME = "policy.gif"
@@ -57,7 +58,7 @@ def find_run(results_dir: str | Path, run: str) -> Path:
 def _no_policy(folder: Path, config: dict, results_dir) -> str:
     """Why a run has no model.zip, and the command that gets it one."""
     from ..experiment.config import StoredRun
-    from ..experiment.inventory import safe_state
+    from ..experiment.runner import safe_state
     from ..experiment.recipe import train_command
 
     try:
@@ -160,8 +161,7 @@ def render_run(results_dir: str | Path, run: str, episodes: int = 3, out: str | 
     Default output ``<results>/runs/<run_id>/policy.gif``. Frames are kept every
     stride-th step, the stride doubling until the file is at most ``max_bytes``.
     """
-    if episodes < 1:
-        raise ValueError(f"episodes must be an integer >= 1, got {episodes}")
+    episodes = check_integer("episodes", episodes)
     folder = find_run(results_dir, run)
     config = json.loads((folder / store.CONFIG).read_text()) if (folder / store.CONFIG).exists() else None
     if config is None:

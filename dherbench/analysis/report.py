@@ -2,8 +2,8 @@
 
 How a run is scored is ``scores``; the claims and their tests are ``claims``; how a test is decided is
 ``verdicts``; the "why" sections, each testing a hypothesis for where our results and the paper's part ways,
-are ``why``; findings measured by benchmarks are ``findings``; what made the report is ``report_provenance``.
-This module puts them in order on one page.
+are ``why``; findings measured by benchmarks are ``findings``; the as-published reading under last-step success
+is ``last_step``; what made the report is ``report_provenance``. This module puts them in order on one page.
 
 The report is a function of the stored runs and the code: the same runs give the same bytes (no clock, and the
 commit named is the last one that changed the analysis code or the grids, not the checkout's head).
@@ -18,12 +18,13 @@ import pandas as pd
 
 from ..experiment import store
 from . import stats
+from . import last_step
 from .claims import CLAIMS, CLOSE, MIN_SEEDS, READINGS, WORKS, ZERO
 from .drawing import make_figures
 from .figures import FIGURES, FigureData, figure_data
 from .findings import FIGURE_FINDINGS
 from .load import load
-from .markdown import bold, figure_table, format_test, schedule_line
+from .markdown import DIGITS, bold, figure_table, format_test, schedule_line
 from .report_provenance import cpu_types, git_commit, versions
 from .scores import EARLY_FRACTION, FINAL_FRACTION
 from .sweep_figure import sweep_data, sweep_table
@@ -84,6 +85,13 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         f"- **Final success**: per run, the mean test success rate over the last {FINAL_FRACTION:.0%} of its epochs "
         "(at least the last epoch); test success is the fraction of deterministic test episodes in which the goal "
         "was reached at some step (the companion code's count).",
+        "- **Which success the paper's curves counted**: DHER's (and HER+'s) come from the companion code, which "
+        "counts a test episode a success when any step reaches the goal, as every table here does; so would DDPG's "
+        "(and the dense baselines') in the mixed reading, which takes them from the companion's DDPG. DDPG+HER, and "
+        "in the as-published reading every DDPG baseline, come from stock OpenAI Baselines HER, which logs the "
+        "success of the last step. The runs store both; \"The as-published reading with last-step success\" "
+        "decides that reading again with the baselines counted at the last step. On Dy-Snake every method is the "
+        "companion's DQN code (any step; an episode ends at the catch).",
         "- **AUC**: per run, the area under its test-success curve over the evaluated epochs divided by their span "
         "(trapezoid rule), so it lies in [0, 1]; 1 is success from the first evaluation on. **Early AUC**: the same "
         f"over the first {EARLY_FRACTION:.0%} of the evaluations.",
@@ -91,35 +99,46 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         "method and task resampled on its own; a statistic pooled over tasks is the mean over tasks of the per-task "
         "means (rliable's stratified bootstrap). **IQM** (25%-trimmed mean over runs) and **P(improvement)** "
         "(probability that a run of the first method scores above a run of the second, ties counted half) follow "
-        "rliable's definitions, computed with scipy.",
+        "rliable's definitions, computed with scipy. IQM trims int(0.25 n) runs from each end, none below "
+        f"{stats.IQM_MIN_RUNS} runs, where it is the mean: the tables show it from {stats.IQM_MIN_RUNS} complete "
+        f"seeds on. Estimates and bounds are printed to {DIGITS} decimals: at 3 seeds a bound's third decimal moves "
+        "with the bootstrap's seed.",
         f"- Only **complete** runs are scored; runs in progress are counted in the seed column and drawn in the "
         f"figures. A cell with fewer than {MIN_SEEDS} complete seeds gives no interval.",
         "- **Verdict rule**: each claim is split into tests; a test asserts a region for a statistic (a difference "
         "> 0, a value below or above a threshold, a difference within a margin). *Supported*: the whole 95% CI lies "
         "inside the region; *contradicted*: the whole CI lies outside it; *inconclusive*: the CI straddles its "
-        "border. A claim is contradicted if any of its tests is, supported if all are, inconclusive otherwise "
-        "(\"no data\" when a cell it needs lacks complete seeds, followed by how the tests that have data came "
-        "out). Thresholds for the paper's words: \"works well\" / "
-        f"\"a good result\" = success >= {WORKS}; \"fails\" = below {WORKS}; \"stays at 0\" = mean success over "
-        f"training < {ZERO}; \"close\" / \"no benefit\" = a difference within {CLOSE}.",
+        "border. Every region is open, so its border lies outside it: when every run on both sides scores 1.00 "
+        "(or 0.00), the difference's CI is [0, 0] and \"DHER outperforms X\" is contradicted, a tie at a bound of "
+        "the score, which the test's note says. A claim is contradicted if any of its tests is, supported if all "
+        "are, inconclusive otherwise (\"no data\" when a cell it needs lacks complete seeds, followed by how the "
+        "tests that have data came out). Thresholds for the paper's words: \"works well\" / "
+        f"\"a good result\" = success >= {WORKS}; \"fails\" = below {WORKS}; \"stays at 0\" = the success "
+        f"curve's mean height over training (its AUC) < {ZERO}; \"close\" / \"no benefit\" = a difference within "
+        f"{CLOSE}; \"much better\" = ahead by more than {CLOSE}.",
         "- **Read verdicts with their seeds and schedule.** A percentile bootstrap over 2 or 3 seeds gives "
-        "intervals that are far too narrow, and a schedule shorter than the paper's answers a different question; "
+        "intervals that are far too narrow, and a schedule shorter than the companion's answers a different question; "
         "each figure's section states both. Treat verdicts from fewer than 5 seeds or a reduced schedule as "
         "preliminary.",
         "",
         "## Verdicts",
         "",
         "*Like for like*: every method sees the live goal; on Dy-Snake every DQN trains with the companion's Huber "
-        "loss, which is also how the paper's code ran. *As published*: the DDPG baselines (all four in Figure 3, "
-        "DDPG and DDPG+HER in Figures 4 and 5) read the goal at reset, as the paper's OpenAI Baselines did, beside "
-        "DHER live (claims about Figures 3 to 5 only). *Squared TD loss*: every Dy-Snake cell with DQN's TD loss "
-        "squared, which keeps Q bounded (claims 7 and 8 only). In brackets: the complete seeds per cell that the "
-        "verdict's tests rest on.",
+        "loss, which is also how the companion code ran. *As published*: the DDPG baselines (all four in Figure 3, "
+        "DDPG and DDPG+HER in Figures 4 and 5) read the goal at reset, beside DHER live (claims about Figures 3 to "
+        "5 only). This is an inference from the code the paper cites, not something the paper says: it takes DDPG "
+        "and DDPG+HER from OpenAI Baselines, whose HER rollout reads the goal once, at reset, and does not describe "
+        "their goal view. *Mixed*: DDPG+HER as published, DDPG and the dense baselines live, the inference from the "
+        "companion code instead: its own DDPG (its `replay_strategy=\"none\"`) runs through its live-goal rollout, "
+        "while DDPG+HER is stock Baselines'. *Squared TD loss*: every Dy-Snake cell with DQN's TD loss squared, which "
+        "keeps Q bounded (claims 7 and 8 only). In brackets: the complete seeds per cell that the verdict's tests "
+        "rest on.",
         "",
         "| claim | " + " | ".join(READINGS) + " |", "|---" * (len(READINGS) + 1) + "|",
         *[f"| {c.claim.number}. {c.claim.text} | "
           + " | ".join(c.reading_summary(name, bold) for name in READINGS) + " |" for c in claims],
         "",
+        *last_step.section_lines(figures),
         *[line for section in sections for line in section.markdown()],
     ]
     drawn_by_id = {d.id: d for d in drawn}
@@ -140,6 +159,8 @@ def render_markdown(results_dir: Path, frame: pd.DataFrame, figures: dict[str, F
         else:
             data = figures[fid]
             out += [schedule_line(data), "", *figure_table(data), ""]
+        if spec.caption:
+            out += [spec.caption, ""]
         for paragraph in FIGURE_FINDINGS.get(fid, ()):
             out += [paragraph, ""]
         if result is not None and (result.missing or result.notes):

@@ -30,6 +30,8 @@ CONFIDENCE = 0.95
 N_RESAMPLES = 2000
 SEED = 0
 IQM_TRIM = 0.25
+# IQM trims int(IQM_TRIM * n) runs from each end: none below 4 runs, where it is the mean and is not shown as an IQM
+IQM_MIN_RUNS = 4
 
 
 @dataclass(frozen=True)

@@ -124,7 +124,8 @@ def plot_sweep(data: SweepData, path: Path) -> None:
               f"over its span); points: the mean over complete runs; bars: a 95% bootstrap CI from "
               f"{MIN_SEEDS_FOR_CI} seeds on, the seeds' range below; cells side by side at each velocity")
     missing = data.missing_lines()
-    note = _footnote([footer] + ([f"missing: {'; '.join(missing)}"] if missing else []), width=170)
+    note = _footnote([data.spec.caption, footer] + ([f"missing: {'; '.join(missing)}"] if missing else []),
+                     width=170)
     fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
     fig.subplots_adjust(left=0.055, right=0.72, top=0.9, wspace=0.08, bottom=0.14 + 0.03 * (note.count("\n") + 1))
     try:

@@ -2,8 +2,10 @@
 
 A test is *supported* when the whole CI lies inside the region its claim asserts, *contradicted* when the whole
 CI lies outside it, *inconclusive* otherwise; it has no data when a cell it needs has fewer than ``MIN_SEEDS``
-complete seeds. A claim is contradicted if any test is, supported if every test is, and inconclusive otherwise
-("no data: ..." when tests lack data, with how the tests that have data came out).
+complete seeds. Every region is open ("> 0", "< 0.5", "within 0.1"), so its border lies outside it: a CI of
+[0, 0], every run on both sides at 1.00 (a tie at a bound of the score), contradicts "DHER outperforms X". A claim
+is contradicted if any test is, supported if every test is, and inconclusive otherwise ("no data: ..." when tests
+lack data, with how the tests that have data came out).
 """
 
 from __future__ import annotations
@@ -95,6 +97,39 @@ def _legend(data: FigureData, method: str, variant: str | None = None) -> str:
     return m.legend if m is not None else method + (f" ({variant})" if variant else "")
 
 
+TIE = "a tie"  # a warning's start: every run on both sides scores the same
+
+
+def tie_warning(value: float) -> str:
+    """Why a "greater" test with every run on both sides at ``value`` is contradicted: no difference at all, and at
+    0 or 1 none was possible (the score's bound)."""
+    bound = " at a bound" if value in (0.0, 1.0) else ""
+    return f"{TIE}{bound}: every run on both sides scores {value:.2f}"
+
+
+def decide(kind: str, low: float, high: float, threshold: float = 0.0, center: float = 0.0) -> str:
+    """A test's verdict from its statistic's CI [low, high]: inside the open region its kind asserts (supported),
+    wholly outside it, border included (contradicted), or across the border (inconclusive)."""
+    t = threshold
+    if kind == "greater":  # statistic > 0
+        return "supported" if low > 0 else "contradicted" if high <= 0 else "inconclusive"
+    if kind == "below":  # statistic < t
+        return "supported" if high < t else "contradicted" if low >= t else "inconclusive"
+    if kind == "above":  # statistic > t
+        return "supported" if low > t else "contradicted" if high <= t else "inconclusive"
+    if kind == "close":  # |statistic - center| < t
+        lo, hi = low - center, high - center
+        return "supported" if (-t < lo and hi < t) else "contradicted" if (lo >= t or hi <= -t) else "inconclusive"
+    raise ValueError(f"unknown test kind {kind!r}; choose one of greater, below, above, close")
+
+
+def _metric_end(metric) -> str:
+    """Where a metric needs a run to reach: an x value, a window's end, or (a named score) the metric itself."""
+    if isinstance(metric, str):
+        return metric
+    return f"{metric[1]:g}" if isinstance(metric, tuple) else f"{metric:g}"
+
+
 def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
     missing, warnings, samples = [], [], []
     schedules = set()
@@ -102,13 +137,18 @@ def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
         row = []
         for figure_id, method, *variant in side:
             variant = variant[0] if variant else None
-            data = figures[figure_id]
+            data = figures.get(figure_id)
+            if data is None:  # a figure the caller did not draw: nothing to score
+                missing.append((figure_id, method + (f" ({variant})" if variant else ""), "no figure data"))
+                row.append(np.zeros(0))
+                continue
             scores = cell_scores(data, method, test.metric, variant)
             valid = scores[~np.isnan(scores)]
             if len(valid) < MIN_SEEDS:
                 why = f"fewer than {MIN_SEEDS} complete seeds"
                 if len(scores) and not len(valid):
-                    why = f"runs end before x = {test.metric:g}"
+                    end = _metric_end(test.metric)
+                    why = f"runs too short for {end}" if isinstance(test.metric, str) else f"runs end before x = {end}"
                 missing.append((figure_id, _legend(data, method, variant), why))
             row.append(valid)
             if data.selection is not None and data.selection.schedule is not None:
@@ -123,24 +163,13 @@ def evaluate_test(test: Test, figures: dict[str, FigureData]) -> TestResult:
     a, b = samples
     if b:
         scored = np.concatenate([*a, *b])
-        if test.kind == "greater" and np.all(scored == scored[0]):  # no interval can leave 0: say why
-            warnings.append(f"a tie: every run on both sides scores {scored[0]:.2f}")
+        if test.kind in ("greater", "above") and np.all(scored == scored[0]):  # contradicted by a tie: say so
+            warnings.append(tie_warning(float(scored[0])))
         estimate = stats.pooled_difference(list(zip(a, b)))
         poi = stats.probability_of_improvement(list(zip(a, b)))
     else:
         estimate, poi = stats.pooled_mean(a), None
-    lo, hi = estimate.low, estimate.high
-    t = test.threshold
-    if test.kind == "greater":
-        verdict = "supported" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
-    elif test.kind == "below":
-        verdict = "supported" if hi < t else "contradicted" if lo > t else "inconclusive"
-    elif test.kind == "above":
-        verdict = "supported" if lo > t else "contradicted" if hi < t else "inconclusive"
-    elif test.kind == "close":
-        verdict = "supported" if (-t < lo and hi < t) else "contradicted" if (lo > t or hi < -t) else "inconclusive"
-    else:
-        raise ValueError(f"unknown test kind {test.kind!r}")
+    verdict = decide(test.kind, estimate.low, estimate.high, test.threshold, test.center)
     return TestResult(test, verdict, estimate, poi, warnings=warnings)
 
 

@@ -5,9 +5,21 @@ failed episode j at step q (within the success tolerance), the stretch of
 episode i that led there, read with episode j's goal trajectory, is an
 experience of *catching a moving goal*, which no single failed episode holds.
 
-``DHERReplayBuffer`` owns storage and sampling; the geometry lives in
-``dher_search.MatchIndex``, updated when an episode ends and when the circular
-buffer overwrites one. Sampling follows the companion code (REFERENCE.md):
+``DHERReplayBuffer`` owns storage and sampling; the geometry lives in a match
+index, updated when the episodes that end together are stored and when the
+circular buffer overwrites one (``SEARCHES``):
+
+- ``search="exact"`` (default, the paper's Algorithm 1: "Search another E_j
+  (i != j) in E where g_ac_{i,p} = g_de_{j,q}", E the failed episodes, goals equal
+  within eps): ``dher_search.MatchIndex``, every such pair;
+- ``search="companion"``: ``companion_search.CompanionMatchIndex``, the companion
+  DDPG buffer's goals keyed by two-decimal strings, one entry per key, last
+  writer wins (mengf1/DHER, ``dher/dher/ddpg_dher/dher_replay_buffer.py``,
+  ``store_episode``).
+
+Both searches feed the same sampling, so the two settings differ only in which
+matches exist. Sampling follows the companion code (mengf1/DHER,
+``dher/dher/ddpg_dher/dher_sample.py``):
 
 - a share ``future_p * (1 - recent success rate)`` of each batch is assembled,
   the rest are plain stored transitions (no HER relabelling alongside);
@@ -16,9 +28,14 @@ buffer overwrites one. Sampling follows the companion code (REFERENCE.md):
   goal at q - s and its next goal episode j's at q - s + 1; the reward is
   recomputed with the task's ``compute_reward``.
 
-That is the paper's Algorithm 1 (``assembly="algorithm1"``). The companion
-code's DQN version (``dqn_dher/dher_sample.py``) assembles differently, and is
-offered as ``assembly="companion"`` (the default on Dy-Snake, ``methods``):
+This is ``assembly="algorithm1"``, named for the paper's Algorithm 1, whose
+matches and goal windows it uses; but Algorithm 1 stores each assembled window
+whole in the replay buffer (lines 17-21) and samples minibatches uniformly
+from it (line 25). One transition per match at a uniform back-off, in a batch
+share drawn afresh for every batch, is the companion's sampling scheme, and it
+is the one shipped. The companion code's DQN version
+(``dqn_dher/dher_sample.py``) assembles differently, and is offered as
+``assembly="companion"`` (the default on Dy-Snake, ``methods``):
 
 - every batch keeps all ``batch_size`` stored transitions, and
   ``segments_per_batch`` (default: the batch size, as the companion's) assembled
@@ -28,8 +45,8 @@ offered as ``assembly="companion"`` (the default on Dy-Snake, ``methods``):
   so its last transition is the catch (reward 0, done) and the earlier ones are
   scored by the task's own reward.
 
-Matches are exact cells on a grid (the task's tolerance is 0) and, in both
-assemblies, come from the same index: two different failed episodes. Every
+On a grid (the task's tolerance is 0) the exact search matches equal cells;
+either assembly draws from whichever search the buffer keeps. Every
 assembled observation is rebuilt for its new goal and every done flag follows
 ``relabel.relabelled_dones``.
 """
@@ -42,12 +59,20 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
+from ..checks import check_integer
 from ..seam import sb3
+from .companion_search import CompanionMatchIndex
 from .dher_search import MatchIndex
 from .fast_buffer import FastHerReplayBuffer
 from .relabel import relabelled_dones, task_rewards, with_goals
 
 ASSEMBLIES = ("algorithm1", "companion")
+# The match search, by name (the first is the default), each building its index from
+# (goal_dim, eps, max_matches, seed); module docstring.
+SEARCHES = {
+    "exact": lambda goal_dim, eps, max_matches, seed: MatchIndex(goal_dim, eps, max_matches=max_matches, seed=seed),
+    "companion": lambda goal_dim, eps, max_matches, seed: CompanionMatchIndex(goal_dim),
+}
 
 
 class DHERReplayBuffer(FastHerReplayBuffer):
@@ -65,11 +90,18 @@ class DHERReplayBuffer(FastHerReplayBuffer):
     :param future_p: the companion code's assembled share before the success discount.
     :param success_window: episodes over which the recent success rate is taken.
     :param max_matches: bound on stored matches (a uniform sample is kept past it).
-    :param assembly: "algorithm1" (the paper's, one transition per match, replacing part of
-        the batch) or "companion" (the companion DQN's segments, appended; module docstring).
+    :param assembly: "algorithm1" (named for the paper's algorithm; sampled as the companion's DDPG
+        samples, one transition per match replacing part of the batch) or "companion" (the
+        companion DQN's segments, appended); module docstring.
     :param segment_length: steps per companion segment (at most; fewer near an episode's start).
     :param segments_per_batch: companion segments appended to each batch; None: the batch size.
+    :param search: "exact" (the paper's Algorithm 1: every pair of failed episodes within the
+        tolerance) or "companion" (the companion DDPG buffer's keyed dicts; ``max_matches`` and
+        the tolerance unused); module docstring.
     """
+
+    # options with named values, checked when a run is resolved (``methods.split_replay_options``)
+    OPTION_CHOICES = {"assembly": ASSEMBLIES, "search": tuple(SEARCHES)}
 
     def __init__(
         self,
@@ -80,6 +112,7 @@ class DHERReplayBuffer(FastHerReplayBuffer):
         assembly: str = "algorithm1",
         segment_length: int = 8,
         segments_per_batch: int | None = None,
+        search: str = "exact",
         **kwargs,
     ):
         kwargs.setdefault("n_sampled_goal", 4)  # unused: DHER replaces HER's sampling
@@ -88,19 +121,19 @@ class DHERReplayBuffer(FastHerReplayBuffer):
             raise ValueError(f"future_p must be in [0, 1], got {future_p}")
         if assembly not in ASSEMBLIES:
             raise ValueError(f"assembly must be one of {', '.join(ASSEMBLIES)}, got {assembly!r}")
-        if isinstance(segment_length, bool) or int(segment_length) != segment_length or segment_length < 1:
-            raise ValueError(f"segment_length must be an integer >= 1, got {segment_length!r}")
-        if segments_per_batch is not None and (isinstance(segments_per_batch, bool)
-                                               or int(segments_per_batch) != segments_per_batch
-                                               or segments_per_batch < 0):
-            raise ValueError(f"segments_per_batch must be None or an integer >= 0, got {segments_per_batch!r}")
+        if search not in SEARCHES:
+            raise ValueError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
+        check_integer("segment_length", segment_length)
+        if segments_per_batch is not None:  # None: the batch size, as the companion's
+            check_integer("segments_per_batch", segments_per_batch, 0)
         self.future_p = float(future_p)
         self.assembly = assembly
         self.segment_length = int(segment_length)
         self.segments_per_batch = None if segments_per_batch is None else int(segments_per_batch)
         goal_dim = self.obs_shape["desired_goal"][0]
-        self.index = MatchIndex(goal_dim, self.distance_threshold, max_matches=max_matches,
-                                seed=0 if self.seed is None else self.seed)
+        self.search = search
+        self.index = SEARCHES[search](goal_dim, self.distance_threshold, max_matches,
+                                      0 if self.seed is None else self.seed)
         self.recent_success = deque(maxlen=int(success_window))
         # episode bookkeeping: which episode id each stored transition belongs to
         self.slot_episode = np.full((self.buffer_size, self.n_envs), -1, dtype=np.int64)
@@ -137,10 +170,12 @@ class DHERReplayBuffer(FastHerReplayBuffer):
             self._current_success[env_idx] |= bool(infos[env_idx].get("is_success", False))
         start = sb3.current_episode_starts(self).copy()
         super().add(obs, next_obs, action, reward, done, infos)
-        for env_idx in np.flatnonzero(done):
-            self._end_episode(int(env_idx), int(start[env_idx]))
+        ended = [self._end_episode(int(env_idx), int(start[env_idx])) for env_idx in np.flatnonzero(done)]
+        if ended:  # the episodes that end together, indexed as one batch (the companion's store_episode)
+            self.index.add_episodes(ended)
 
-    def _end_episode(self, env_idx: int, start: int) -> None:
+    def _end_episode(self, env_idx: int, start: int) -> tuple:
+        """Record an ended episode; (episode_id, next achieved goals, next desired goals, failed) to index."""
         length = int(self.ep_length[start, env_idx])
         episode_id = int(self._current_id[env_idx])
         positions = (start + np.arange(length)) % self.buffer_size
@@ -152,16 +187,12 @@ class DHERReplayBuffer(FastHerReplayBuffer):
                 grown[: len(self._ep_table)] = self._ep_table
                 self._ep_table = grown
             self._ep_table[episode_id] = (start, env_idx)
-        self.index.add_episode(
-            episode_id,
-            self.next_observations["achieved_goal"][positions, env_idx],
-            self.next_observations["desired_goal"][positions, env_idx],
-            failed=not success,
-        )
         self.recent_success.append(success)
         self._current_id[env_idx] = self._next_id
         self._next_id += 1
         self._current_success[env_idx] = False
+        return (episode_id, self.next_observations["achieved_goal"][positions, env_idx],
+                self.next_observations["desired_goal"][positions, env_idx], not success)
 
     @property
     def recent_success_rate(self) -> float:

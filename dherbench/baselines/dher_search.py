@@ -376,6 +376,11 @@ class MatchIndex:
         self._store(new)
         return len(new)
 
+    def add_episodes(self, episodes) -> int:
+        """:meth:`add_episode` for each (episode_id, achieved, desired, failed) in turn (episodes that ended
+        together, in the buffer's order); the number of new matches found."""
+        return sum(self.add_episode(*episode) for episode in episodes)
+
     def remove_episode(self, episode_id) -> int:
         """Forget an overwritten episode: its goals and every row naming it.
 

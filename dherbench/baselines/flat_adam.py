@@ -16,9 +16,9 @@ update gives every actor and critic parameter a gradient, which is where it
 is used (``CompanionDDPG``); elsewhere, use torch's Adam.
 
 One difference in speed, none in bits: the square root of the second moment.
-torch's ``sqrt`` on this CPU costs about 7x more on zeros and 30x more on
-subnormal values than on normal ones (250,000 float32: 0.13 ms normal, 0.93 ms
-zeros, 5.2 ms subnormal; numpy's sqrt has no such gap; flushing subnormals in
+torch's ``sqrt`` on this CPU costs about 6.3x more on zeros and 39x more on
+subnormal values than on normal ones (250,000 float32: 0.128 ms normal, 0.801 ms
+zeros, 5.017 ms subnormal; numpy's sqrt has no such gap; flushing subnormals in
 the CPU's float modes does not remove it). Late in a run most of the critic's
 second moments are exactly that: units whose gradient is zero (dead ReLUs)
 decay theirs below float32's smallest normal number, 2**-126 (after epoch 48

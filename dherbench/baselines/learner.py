@@ -8,7 +8,7 @@ left as they were).
 
 - ``goal_view``: ``"live"`` (default; the DHER companion code's rollout reads
   the goal after every step) or ``"initial"`` (stock Baselines HER, which the
-  paper's DDPG and DDPG+HER come from: its rollout worker reads the goal once, at
+  paper cites for its DDPG and DDPG+HER: its rollout worker reads the goal once, at
   reset, so the policy's input, the stored transitions, the learning rewards
   and the relabelling all use the goal seen at reset). Test success is always
   measured against the real moving goal.

@@ -73,6 +73,26 @@ def load_class(path: str) -> type:
     return getattr(import_module(module), name)
 
 REPLAY_PREFIX = "replay."  # a hyperparameter named replay.NAME is the replay buffer's option NAME
+
+
+def replay_option(name: str) -> str | None:
+    """The replay buffer's option that the override ``name`` sets (``replay.NAME``: NAME); None where ``name`` is
+    the algorithm's."""
+    return name[len(REPLAY_PREFIX):] if name.startswith(REPLAY_PREFIX) else None
+
+
+def split_replay(hyperparameters: dict) -> tuple[dict, dict]:
+    """(the algorithm's overrides, the replay buffer's options by their own names), in the order given."""
+    algorithm, replay = {}, {}
+    for name, value in hyperparameters.items():
+        option = replay_option(name)
+        if option is None:
+            algorithm[name] = value
+        else:
+            replay[option] = value
+    return algorithm, replay
+
+
 # what SB3 passes to the buffer itself (OffPolicyAlgorithm._setup_model, HerReplayBuffer's env)
 _BUILT_BY_SB3 = {"self", "buffer_size", "observation_space", "action_space", "env", "device", "n_envs",
                  "optimize_memory_usage"}
@@ -109,8 +129,7 @@ def replay_options(method: Method, task_facts: dict, overrides: dict, task_defau
 
 def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, dict]:
     """(the algorithm's hyperparameters, the replay buffer's ``replay.NAME`` options), names checked."""
-    options = {k[len(REPLAY_PREFIX):]: v for k, v in hyperparameters.items() if k.startswith(REPLAY_PREFIX)}
-    rest = {k: v for k, v in hyperparameters.items() if not k.startswith(REPLAY_PREFIX)}
+    rest, options = split_replay(hyperparameters)
     if options:
         cls = REPLAYS[method.replay].cls
         valid = sorted(init_defaults(cls, _BUILT_BY_SB3))
@@ -118,6 +137,11 @@ def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, d
         if unknown:
             raise ValueError(f"unknown replay option {', '.join(REPLAY_PREFIX + u for u in unknown)} for method "
                              f"{method.name} ({cls.__name__}); choose from {', '.join(REPLAY_PREFIX + v for v in valid)}")
+        # a buffer names the values of its options that take only a few (``OPTION_CHOICES``; the first the default)
+        for name, choices in getattr(cls, "OPTION_CHOICES", {}).items():
+            if name in options and options[name] not in choices:
+                raise ValueError(f"unknown {REPLAY_PREFIX}{name} {options[name]!r} for method {method.name}; "
+                                 f"choose one of {', '.join(choices)}")
     return rest, options
 
 
@@ -193,7 +217,8 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec(
             "dqn", "DQN", "dherbench.baselines.algorithms:StatsCompanionDQN", True,
             # gamma 1.0 and double_q: OpenAI Baselines deepq's defaults, which the companion's
-            # train_dysnake.py keeps (REFERENCE.md); SB3's own DQN: gamma 0.99, no double Q.
+            # train_dysnake.py keeps (mengf1/DHER, dher/dher/dqn_dher/dher_deepq.py: learn(gamma=1.0), Baselines'
+            # deepq.build_train, double_q on; docs/settings.md); SB3's own DQN: gamma 0.99, no double Q.
             # td_loss "huber": deepq's TD loss (and SB3's); "squared" keeps Dy-Snake's Q bounded
             # (algorithms.CompanionDQN; the paper does not say which it used).
             dict(

@@ -1,6 +1,6 @@
 """Baselines HER's observation normaliser, as a ``VecNormalize`` the rest of SB3 already knows how to use.
 
-OpenAI Baselines HER (which the paper's DDPG and DDPG+HER come from, and the
+OpenAI Baselines HER (which the paper cites for its DDPG and DDPG+HER, and the
 DHER companion code keeps) normalises the observation ``o`` and the goal ``g``
 with running statistics that differ from SB3's ``VecNormalize`` in three ways:
 

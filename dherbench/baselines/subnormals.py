@@ -14,8 +14,8 @@ float units multiply and add subnormals at full speed; the one slow operation
 is torch's ``sqrt``, on zeros and subnormals alike, and the CPU's float modes
 do not change that (``FlatAdam.floor_sqrt``, the exact fix, on by default,
 does). Measured on a critic-sized ``FlatAdam`` step with 65% subnormal
-moments (benchmarks/README.md, "A run at its floor"): 2.09 ms before the
-floor, 0.30 ms with it, 0.29 ms with it and this flush, 0.50 ms with the flush
+moments (benchmarks/README.md, "A run at its floor"): 2.10 ms before the
+floor, 0.34 ms with it, 0.31 ms with it and this flush, 0.52 ms with the flush
 alone. It stays an option for CPUs with slow subnormal arithmetic, unmeasured
 here, to be checked there as below before anyone relies on it.
 

@@ -29,9 +29,7 @@ and as a method:
 
 from __future__ import annotations
 
-import numbers
-
-HORIZON = 50  # paper and companion code: T = 50
+HORIZON = 50  # the companion code's T = 50 (its max_episode_steps); the paper states no horizon
 
 CONTRACT = ("goal_law", "distance_threshold", "horizon", "terminates_on_success", "compute_reward",
             "observation_for_goal")
@@ -43,12 +41,6 @@ class GoalFreeObservation:
 
     def observation_for_goal(self, observation, desired_goal):
         return observation
-
-
-def check_horizon(horizon) -> int:
-    if isinstance(horizon, bool) or not isinstance(horizon, numbers.Real) or horizon != int(horizon) or horizon < 1:
-        raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
-    return int(horizon)
 
 
 def check_task(env) -> None:

@@ -53,9 +53,7 @@ class DyCirclingEnv(DynamicGoalMixin, MujocoFetchReachEnv):
         if speed_unit not in self.SPEED_UNITS:
             raise ValueError(f"unknown speed_unit {speed_unit!r}; choose one of {', '.join(self.SPEED_UNITS)}")
         self.speed_unit = speed_unit
-        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon,
-                    kwargs, (velocity, reward_type, distance_threshold, freeze, goal_start, radius, center_jitter,
-                             speed_unit, horizon))
+        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon, kwargs)
         reach = self.radius + self.center_jitter
         anchor = self.initial_gripper_xpos[:2]
         if np.any(anchor - reach < REACH_REGION[0][:2]) or np.any(anchor + reach > REACH_REGION[1][:2]):

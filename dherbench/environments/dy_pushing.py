@@ -43,9 +43,7 @@ class DyPushingEnv(LineGoalMixin, MujocoFetchPushEnv):
         **kwargs,
     ):
         self._init_line(direction, start_jitter, goal_start)
-        self._setup(MujocoFetchPushEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon,
-                    kwargs, (velocity, reward_type, distance_threshold, freeze, goal_start, direction, start_jitter,
-                             horizon))
+        self._setup(MujocoFetchPushEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon, kwargs)
         self._start_goal()  # fail early on a path that cannot fit
 
     def _anchor(self):

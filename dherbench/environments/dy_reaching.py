@@ -41,9 +41,7 @@ class DyReachingEnv(LineGoalMixin, MujocoFetchReachEnv):
         **kwargs,
     ):
         self._init_line(direction, start_jitter, goal_start)
-        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon,
-                    kwargs, (velocity, reward_type, distance_threshold, freeze, goal_start, direction, start_jitter,
-                             horizon))
+        self._setup(MujocoFetchReachEnv, velocity, reward_type, distance_threshold, freeze, goal_start, horizon, kwargs)
         self._start_goal()  # fail early on a path that cannot fit
 
     def _companion_goal(self, xy_jitter):

@@ -9,14 +9,12 @@ Numpy only, so it runs and renders on any machine without pygame.
 
 from __future__ import annotations
 
-import math
-import numbers
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from dherbench.environments.base import HORIZON, check_horizon
+from dherbench.checks import as_integer, check_integer
+from dherbench.environments.base import HORIZON
 from dherbench.environments.laws import GridStepLaw
 from dherbench.environments.rewards import (
     check_positive,
@@ -53,21 +51,8 @@ SNAKE_COLOR = (0, 170, 0)
 FOOD_COLOR = (220, 0, 0)
 
 
-def _integer(value):
-    """``value`` as an int if it is an integral finite real (bools excluded), else None.
-
-    Integral floats are accepted because sweep configs often carry ``2.0``.
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        return None
-    value = float(value)
-    if not math.isfinite(value) or value != int(value):
-        return None
-    return int(value)
-
-
 def _check_grid_size(name: str, value) -> int:
-    size = _integer(value)
+    size = as_integer(value)
     if size is None or size < 2:
         raise ValueError(f"{name} must be an integer >= 2 (grid cells), got {value!r}")
     return size
@@ -80,7 +65,7 @@ def _check_velocity(value) -> int:
         check_positive("velocity", value)
     except (TypeError, ValueError):
         raise ValueError(message) from None
-    velocity = _integer(value)
+    velocity = as_integer(value)
     if velocity is None:
         raise ValueError(message)
     return velocity
@@ -92,7 +77,7 @@ def _check_direction(value) -> tuple[int, int]:
         items = list(value)
     except TypeError:
         raise ValueError(message) from None
-    components = [_integer(x) for x in items]
+    components = [as_integer(x) for x in items]
     if len(components) != 2 or None in components or components == [0, 0]:
         raise ValueError(message)
     return tuple(components)
@@ -101,8 +86,9 @@ def _check_direction(value) -> tuple[int, int]:
 class DySnakeEnv(gym.Env):
     """Dy-Snake (paper Sec. 5): reach food that moves every step.
 
-    Defaults follow the paper; ``SNAKE_PRESETS["companion"]`` gives the
-    companion code's grid and action set.
+    Defaults follow the paper where it speaks (grid, actions, the food's motion)
+    and the companion code elsewhere (horizon, step order);
+    ``SNAKE_PRESETS["companion"]`` gives the companion code's grid and action set.
 
     Args:
         width, height: grid size in cells. Paper: 30 x 40; companion code: 20 x 20.
@@ -115,7 +101,8 @@ class DySnakeEnv(gym.Env):
             snake's cell is the food's cell, as in the paper.
         freeze_on_success: stop the food once reached. Kept for uniformity with
             the robotic tasks; Snake ends the episode on success anyway.
-        horizon: episode length in steps (truncated there). Paper and companion: 50.
+        horizon: episode length in steps (truncated there). The companion code's 50
+            (the paper states none).
         step_order: "snake_first" (companion code: the snake moves, the catch is checked,
             then the food moves and the catch is checked again) or "food_first" (the
             order this project used before: food, then snake). See ``STEP_ORDERS``.
@@ -145,17 +132,17 @@ class DySnakeEnv(gym.Env):
     ):
         self.width = _check_grid_size("width", width)
         self.height = _check_grid_size("height", height)
-        if _integer(n_actions) not in (4, 5):
+        if as_integer(n_actions) not in (4, 5):
             raise ValueError(
                 f"n_actions must be 4 (paper: up, down, left, right) or 5 (companion: no-op first), got {n_actions!r}"
             )
-        self.n_actions = _integer(n_actions)
+        self.n_actions = as_integer(n_actions)
         self.velocity = _check_velocity(velocity)
         self.direction = _check_direction(direction)
         self.reward_type = check_reward_type(reward_type)
         self.distance_threshold = check_positive("distance_threshold", distance_threshold, allow_zero=True)
         self.freeze_on_success = bool(freeze_on_success)
-        self.horizon = check_horizon(horizon)
+        self.horizon = check_integer("horizon", horizon)
         if step_order not in STEP_ORDERS:
             raise ValueError(f"step_order must be one of {', '.join(STEP_ORDERS)}, got {step_order!r}")
         self.step_order = step_order

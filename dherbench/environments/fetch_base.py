@@ -34,11 +34,14 @@ honest). Every private of gymnasium-robotics used here is reached through
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 from gymnasium.utils.ezpickle import EzPickle
 
+from ..checks import check_integer
 from ..seam import robotics
-from .base import HORIZON, GoalFreeObservation, check_horizon
+from .base import HORIZON, GoalFreeObservation
 from .laws import LineLaw
 from .rewards import check_positive, check_reward_type, goal_distance, is_success, reward_from_distance
 
@@ -166,15 +169,14 @@ class DynamicGoalMixin(GoalFreeObservation):
         self.initial_qpos = np.copy(self.data.qpos)
         self.initial_qvel = np.copy(self.data.qvel)
 
-    def _setup(self, parent, velocity, reward_type, distance_threshold, freeze, goal_start, horizon, kwargs,
-               pickle_args):
-        """Validate the shared parameters, build the Fetch parent, and record the args for pickling."""
+    def _setup(self, parent, velocity, reward_type, distance_threshold, freeze, goal_start, horizon, kwargs):
+        """Validate the shared parameters, build the Fetch parent, and record the arguments for pickling."""
         self.velocity = check_positive("velocity", velocity)
         self.reward_type = check_reward_type(reward_type)
         self.distance_threshold = check_positive("distance_threshold", distance_threshold, allow_zero=True)
         self.freeze = check_choice("freeze", freeze, FREEZES)
         self.goal_start = check_choice("goal_start", goal_start, GOAL_STARTS)
-        self.horizon = check_horizon(horizon)
+        self.horizon = check_integer("horizon", horizon)
         self._law = None
         self._reached = False
         self._achieved = None  # the achieved goal now (after the last reset or step), for the re-checked freeze
@@ -184,7 +186,14 @@ class DynamicGoalMixin(GoalFreeObservation):
         self.reward_type = reward_type  # the parent sets its own reward type and threshold
         self.distance_threshold = float(distance_threshold)
         self._cache_joints()
-        EzPickle.__init__(self, *pickle_args, **kwargs)
+        EzPickle.__init__(self, **self._constructor_arguments(), **kwargs)
+
+    def _constructor_arguments(self) -> dict:
+        """The task's own constructor parameters by name, as this env holds them: each task keeps every parameter
+        under its own name, so an unpickled env (``EzPickle``) is built again from the same values."""
+        parameters = inspect.signature(type(self).__init__).parameters.values()
+        return {p.name: getattr(self, p.name) for p in parameters if p.name != "self" and p.kind in (
+            p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
 
     def _cache_joints(self):
         utils = CachedJointUtils(robotics.mujoco_utils(self), self.model, robotics.model_names(self).joint_names)

@@ -144,7 +144,8 @@ def register_all() -> None:
 
 
 def make_env(task: str, **kwargs) -> gym.Env:
-    """``gymnasium.make`` by short name; episodes last the task's ``horizon`` (default: the paper's 50).
+    """``gymnasium.make`` by short name; episodes last the task's ``horizon`` (default: the companion code's 50;
+    the paper states none).
 
     Named settings (``TaskSpec.named_settings``, e.g. ``geometry="companion"`` on
     Dy-Snake) are expanded into the parameters they stand for.

@@ -34,6 +34,7 @@ import math
 import numbers
 from dataclasses import asdict, dataclass, field, replace
 
+from ..checks import check_integer, is_number
 from ..environments import get_task
 from ..environments.base import HORIZON
 
@@ -80,7 +81,7 @@ class RunConfig:
         velocity = parameters["velocity"] if self.velocity is None else self.velocity
         velocity = _check_velocity(spec, velocity, env_kwargs)
         n_envs = algo.n_envs
-        episodes = _check_int("episodes_per_epoch", _default(self.episodes_per_epoch, algo.episodes_per_epoch), 1)
+        episodes = check_integer("episodes_per_epoch", _default(self.episodes_per_epoch, algo.episodes_per_epoch))
         if episodes % n_envs:
             raise ValueError(f"episodes_per_epoch must be a multiple of {n_envs} for {algo.name} ({n_envs} episodes "
                              f"run in parallel), got {episodes}")
@@ -89,10 +90,10 @@ class RunConfig:
             task=spec.name,
             algo=algo.name,
             velocity=velocity,
-            seed=_check_int("seed", self.seed, 0),
-            epochs=_check_int("epochs", _default(self.epochs, algo.epochs), 1),
+            seed=check_integer("seed", self.seed, 0),
+            epochs=check_integer("epochs", _default(self.epochs, algo.epochs)),
             episodes_per_epoch=episodes,
-            test_episodes=_check_int("test_episodes", _default(self.test_episodes, algo.test_episodes), 1),
+            test_episodes=check_integer("test_episodes", _default(self.test_episodes, algo.test_episodes)),
             hyperparameters=(),
             env_kwargs=(),
         )
@@ -106,13 +107,12 @@ class RunConfig:
     def effective(self) -> dict:
         """Everything this (resolved) run is built with, as Python values; ``canonical`` of it is hashed."""
         from ..baselines import learner
-        from ..baselines.methods import ALGOS, METHODS, REPLAY_PREFIX, algorithm_arguments, replay_options
+        from ..baselines.methods import ALGOS, METHODS, algorithm_arguments, replay_options, split_replay
 
         spec = get_task(self.task)
         method, algo = METHODS[self.method], ALGOS[self.algo]
         hyper, learner_overrides = learner.split(dict(self.hyperparameters))
-        algo_overrides = {k: v for k, v in hyper.items() if not k.startswith(REPLAY_PREFIX)}
-        replay_overrides = {k[len(REPLAY_PREFIX):]: v for k, v in hyper.items() if k.startswith(REPLAY_PREFIX)}
+        algo_overrides, replay_overrides = split_replay(hyper)
         parameters = dict(spec.parameters())
         parameters.update(dict(self.env_kwargs), velocity=self.velocity, reward_type=method.reward_type)
         horizon = parameters.get("horizon", HORIZON)
@@ -151,11 +151,13 @@ class RunConfig:
         stored id. ``ValueError`` (naming the settings) where today's code cannot
         express the stored configuration, e.g. a setting it no longer has.
         """
+        from ..baselines.methods import REPLAY_PREFIX
+
         names = {f for f in cls.__dataclass_fields__} - {"hyperparameters", "env_kwargs"}
         base = cls.from_dict({k: v for k, v in saved.items() if k in names}).resolved()
         today = canonical(base.effective())
         effective = with_added_defaults(saved["effective"], today)  # same id: config_hash drops them again
-        sections = (("algorithm", "arguments", ""), ("replay", "options", "replay."), ("task", "parameters", None))
+        sections = (("algorithm", "arguments", ""), ("replay", "options", REPLAY_PREFIX), ("task", "parameters", None))
         hyper, env, unknown = {}, {}, []
         for section, key, prefix in sections:
             stored, current = effective[section][key], today[section][key]
@@ -249,6 +251,7 @@ class StoredRun:
 HASHED_OFF_DEFAULT_ONLY = (
     ("algorithm", "arguments", "td_loss", "huber"),
     ("algorithm", "arguments", "flush_subnormals", False),  # after 0.4.0; off: the optimiser steps of before
+    ("replay", "options", "search", "exact"),  # DHER's match search (after 0.4.0); exact: the only one before
 )
 
 
@@ -298,7 +301,7 @@ def in_form_of(value, reference):
     them): an integral float where the default is an int (``width=20.0``: 20), a float where it is a float
     (``gamma=1``: 1.0). Two spellings of one computation then give one run id; any other value is left as
     given, for the env or the algorithm to check (``batch_size=256.5`` stays 256.5)."""
-    if _is_number(value) and _is_number(reference):
+    if is_number(value) and is_number(reference):
         if not isinstance(reference, numbers.Integral):
             return float(value)
         return int(value) if math.isfinite(value) and value == int(value) else value
@@ -317,19 +320,15 @@ def _in_default_form(name: str, value, default):
 def train_freq_form(value, default):
     """SB3 reads a bare ``train_freq=n`` as ``(n, "step")``: either spelling in the default's form, so that
     ``train_freq=50`` and DDPG's ``(50, "step")`` (or ``(1, "step")`` and DQN's ``1``) are one run id."""
-    if isinstance(default, (list, tuple)) and _is_number(value):
+    if isinstance(default, (list, tuple)) and is_number(value):
         return (value, "step")
-    if _is_number(default) and isinstance(value, (list, tuple)) and len(value) == 2 and value[1] == "step":
+    if is_number(default) and isinstance(value, (list, tuple)) and len(value) == 2 and value[1] == "step":
         return value[0]
     return value
 
 
 # Hyperparameters that may be spelled otherwise than their default and still mean it, by name.
 HYPERPARAMETER_FORMS = {"train_freq": train_freq_form}
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def canonical(value):
@@ -371,12 +370,12 @@ def _restates(base: dict, name: str, value) -> bool:
 
 def _current(base: dict, name: str):
     """The value the effective configuration ``base`` gives the override ``name`` (``_MISSING``: none)."""
-    from ..baselines.methods import REPLAY_PREFIX
+    from ..baselines.methods import replay_option
 
     if name in base.get("learner", {}):
         return base["learner"][name]
-    if name.startswith(REPLAY_PREFIX):
-        return base["replay"]["options"].get(name[len(REPLAY_PREFIX):], _MISSING)
+    if replay_option(name) is not None:
+        return base["replay"]["options"].get(replay_option(name), _MISSING)
     return base["algorithm"]["arguments"].get(name, _MISSING)
 
 
@@ -394,17 +393,9 @@ def _mapping(value, name: str) -> dict:
     return value
 
 
-def _check_int(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or value != int(value) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def _check_velocity(spec, velocity, env_kwargs=None):
     """A finite positive number within the task's range; a whole number of cells per step on a grid task."""
-    if isinstance(velocity, bool) or not isinstance(velocity, numbers.Real) or not math.isfinite(velocity) \
-            or velocity <= 0:
+    if not is_number(velocity) or not math.isfinite(velocity) or velocity <= 0:
         raise ValueError(f"velocity must be a finite number > 0, got {velocity!r}")
     if isinstance(spec.parameters()["velocity"], numbers.Integral):
         if velocity != int(velocity):

@@ -6,7 +6,8 @@ by run_id, so a run that two grids share is computed once.
 
 A grid's ``[variants.NAME]`` tables name cells whose settings differ from the
 rest: some of its methods run again with overrides of their own (Figure 3's
-baselines under ``goal_view = "initial"``, "as published"). A variant is a
+baselines under ``goal_view = "initial"``, "as published"), or with another
+learning algorithm (``algo = "td3"``: learners.toml). A variant is a
 cell like any other: same tasks, velocities and seeds, its own runs, drawn as
 a curve of its own.
 
@@ -15,7 +16,8 @@ within a seed, cells in the grid's order (each method followed by its
 variants, or with ``cell_order = "variants_last"`` every method's own cell
 first, then each variant's) and tasks inside each cell. Whatever has finished when a grid is
 stopped is then a figure of every task, with the grid's first-listed cells
-first.
+first. Methods named in ``run_last`` come after every seed of the others (long.toml's
+DDPG, wanted only once DDPG+HER and DHER are in).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from importlib.resources import files
 from pathlib import Path
 
 from ..baselines.methods import get_algo, get_method
+from ..checks import check_integer, is_integer, is_number
 from ..environments import get_task
 from ..environments.rewards import check_positive
 from .config import RunConfig, stored_env_kwargs
@@ -33,11 +36,11 @@ from .config import RunConfig, stored_env_kwargs
 # the paper's grids ship as package data, so an installed dherbench finds them from any directory
 SWEEPS_DIR = files("dherbench") / "sweeps"
 _KEYS = {"description", "figures", "tasks", "methods", "velocities", "seeds", "schedule", "hyperparameters",
-         "env_kwargs", "algo", "variants", "base_label", "cell_order"}
+         "env_kwargs", "algo", "variants", "base_label", "cell_order", "run_last"}
 # within a seed: each method followed by its variants, or every method's own cell before any variant's
 CELL_ORDERS = ("by_method", "variants_last")
 _SCHEDULE_KEYS = {"epochs", "episodes_per_epoch", "test_episodes"}
-_VARIANT_KEYS = {"label", "description", "methods", "hyperparameters", "env_kwargs"}
+_VARIANT_KEYS = {"label", "description", "methods", "hyperparameters", "env_kwargs", "algo"}
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,8 @@ class Variant:
     hyperparameters: dict = field(default_factory=dict)
     env_kwargs: dict = field(default_factory=dict)
     description: str = ""
+    # another learner (learners.toml's TD3 and SAC): its cells train with this algorithm; None: the grid's
+    algo: str | None = None
 
     @property
     def settings(self) -> dict:
@@ -83,10 +88,36 @@ class Grid:
     variants: tuple[Variant, ...] = ()
     base_label: str = ""  # how a legend names the cells without a variant where a method has variants
     cell_order: str = "by_method"  # one of CELL_ORDERS: the order of a seed's cells (module docstring)
+    run_last: tuple[str, ...] = ()  # methods whose runs follow every run of the others (all seeds)
     source: str = ""  # the file it was read from (for error messages); "" when built on the fly
 
     def variants_of(self, method: str) -> tuple[Variant, ...]:
         return tuple(v for v in self.variants if method in v.methods)
+
+    @property
+    def learners(self) -> tuple[Variant, ...]:
+        """The variants that train with another algorithm (``algo``): learners.toml's TD3 and SAC."""
+        return tuple(v for v in self.variants if v.algo)
+
+    def algo_for(self, task: str) -> str:
+        """The algorithm the grid's own cells of ``task`` train with: its ``algo``, else the task's default, which
+        also stands in where the grid's cannot act in the task (a DDPG grid's Dy-Snake cells train DQN)."""
+        default = get_task(task).default_algo
+        algo = get_algo(self.algo or default)
+        return algo.name if algo.discrete == get_algo(default).discrete else get_algo(default).name
+
+    def of_learner(self, learner: Variant | None) -> Grid:
+        """One learner's cells as a grid of their own (the same runs): the grid's own algorithm with the variants
+        that keep it (None), or a variant of ``learners`` with its settings on top of the grid's. Runs of two
+        algorithms are two experiments, so analysis selects each learner's runs apart."""
+        if learner is None:
+            return replace(self, variants=tuple(v for v in self.variants if not v.algo))
+        acts = get_algo(learner.algo).discrete  # the tasks it can act in: _expand skips the others
+        tasks = tuple(t for t in self.tasks if get_algo(get_task(t).default_algo).discrete == acts)
+        return replace(self, name=f"{self.name}-{learner.name}", tasks=tasks, methods=learner.methods,
+                       algo=learner.algo,
+                       hyperparameters={**self.hyperparameters, **learner.hyperparameters},
+                       env_kwargs={**self.env_kwargs, **learner.env_kwargs}, variants=(), base_label="", source="")
 
     def reading(self, method: str, variant: str | None) -> str:
         """Which of a method's cells this is, as a legend says it: the variant's label, the grid's
@@ -153,6 +184,7 @@ def load_grid(name_or_path: str | Path) -> Grid:
             variants=tuple(_variant(name, table, methods) for name, table in data.get("variants", {}).items()),
             base_label=data.get("base_label", ""),
             cell_order=data.get("cell_order", "by_method"),
+            run_last=_run_last(data.get("run_last", []), methods),
             source=str(path),
         )
     except ValueError as error:
@@ -186,18 +218,13 @@ def _variant(name: str, table: dict, methods: tuple[str, ...]) -> Variant:
         if not isinstance(value, dict):
             raise ValueError(f"'{where}.{key}' must be a table of NAME = VALUE, got {value!r}")
         settings[key] = dict(value)
-    if not any(settings.values()):
-        raise ValueError(f"'{where}' sets nothing: give it hyperparameters or env_kwargs of its own")
+    algo = table.get("algo")
+    if algo is not None and not isinstance(algo, str):
+        raise ValueError(f"'{where}.algo' must be an algorithm name, e.g. \"td3\", got {algo!r}")
+    if not any(settings.values()) and algo is None:
+        raise ValueError(f"'{where}' sets nothing: give it hyperparameters, env_kwargs or an algo of its own")
     return Variant(name, table.get("label") or name, variant_methods, settings["hyperparameters"],
-                   settings["env_kwargs"], table.get("description", ""))
-
-
-def _is_int(value) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+                   settings["env_kwargs"], table.get("description", ""), get_algo(algo).name if algo else None)
 
 
 def _is_list_of(check):
@@ -210,8 +237,8 @@ _TYPES = {
     "figures": (_is_list_of(lambda v: isinstance(v, str)), 'a list of figure ids, e.g. ["3a", "3b"]'),
     "tasks": (_is_list_of(lambda v: isinstance(v, str)), 'a non-empty list of task names, e.g. ["dy-reaching"]'),
     "methods": (_is_list_of(lambda v: isinstance(v, str)), 'a non-empty list of method names, e.g. ["her", "dher"]'),
-    "velocities": (_is_list_of(_is_number), "a list of numbers > 0, e.g. [0.011]"),
-    "seeds": (lambda v: _is_int(v) and v >= 1, "an integer >= 1 (the number of seeds per cell, 0 .. seeds-1)"),
+    "velocities": (_is_list_of(is_number), "a list of numbers > 0, e.g. [0.011]"),
+    "seeds": (is_integer, "an integer >= 1 (the number of seeds per cell, 0 .. seeds-1)"),
     "schedule": (lambda v: isinstance(v, dict), "a table with epochs, episodes_per_epoch, test_episodes"),
     "hyperparameters": (lambda v: isinstance(v, dict), "a table of NAME = VALUE overrides"),
     "env_kwargs": (lambda v: isinstance(v, dict), "a table of task parameters NAME = VALUE"),
@@ -219,6 +246,7 @@ _TYPES = {
     "variants": (lambda v: isinstance(v, dict), "a table of [variants.NAME] tables"),
     "base_label": (lambda v: isinstance(v, str), "a string"),
     "cell_order": (lambda v: v in CELL_ORDERS, f"one of {', '.join(repr(o) for o in CELL_ORDERS)}"),
+    "run_last": (_is_list_of(lambda v: isinstance(v, str)), 'a list of method names, e.g. ["plain"]'),
 }
 
 
@@ -229,7 +257,7 @@ def _check_types(path: Path, data: dict) -> None:
         if not check(value) or (key in ("tasks", "methods") and not value):
             raise ValueError(f"grid {path}: '{key}' must be {allowed}, got {value!r}")
     for key, value in data.get("schedule", {}).items():
-        if key in _SCHEDULE_KEYS and not (_is_int(value) and value >= 1):
+        if key in _SCHEDULE_KEYS and not is_integer(value):
             raise ValueError(f"grid {path}: 'schedule.{key}' must be an integer >= 1, got {value!r}")
     for key in ("tasks", "methods"):
         if key not in data:
@@ -277,10 +305,8 @@ def expand_cells(grid: Grid, seeds: int | None = None, epochs: int | None = None
                  resolve: bool = True) -> tuple[list[tuple[Cell, RunConfig]], list[str]]:
     """``expand``, with the cell each run belongs to."""
     n_seeds = (1 if smoke else grid.seeds) if seeds is None else seeds
-    if isinstance(n_seeds, bool) or int(n_seeds) != n_seeds or n_seeds < 1:
-        raise ValueError(f"seeds must be an integer >= 1, got {n_seeds!r}")
-    if epochs is not None and (isinstance(epochs, bool) or int(epochs) != epochs or epochs < 1):
-        raise ValueError(f"epochs must be an integer >= 1, got {epochs!r}")
+    n_seeds = check_integer("seeds", n_seeds)
+    epochs = None if epochs is None else check_integer("epochs", epochs)
     try:
         return _expand(grid, n_seeds, epochs, smoke, resolve)
     except ValueError as error:
@@ -304,31 +330,34 @@ def _expand(grid: Grid, n_seeds: int, epochs: int | None, smoke: bool, resolve: 
     skipped: list[str] = []
     for task_name in grid.tasks:
         task = get_task(task_name)
-        algo = get_algo(grid.algo or task.default_algo)
-        if algo.discrete != get_algo(task.default_algo).discrete:  # e.g. a DDPG grid with Dy-Snake in it
-            algo = get_algo(task.default_algo)
+        algo = get_algo(grid.algo_for(task.name))  # e.g. a DDPG grid's Dy-Snake cells: DQN
         velocities: tuple = (None,)
         if task.velocity_applies and grid.velocities:
             limit = task.velocity_limit(dict(grid.env_kwargs) if task.grid_env_kwargs else {})
             velocities = tuple(v for v in grid.velocities if limit is None or v <= limit)
             skipped += [f"{task.name} at velocity {v}: its goal path leaves the workspace "
                         f"(valid up to {limit:.4f})" for v in grid.velocities if v not in velocities]
-        schedule = dict(grid.schedule)
-        if smoke:
-            schedule.update({k: v for k, v in algo.smoke.items() if k in _SCHEDULE_KEYS})
-        if epochs is not None:
-            schedule["epochs"] = epochs
         for method, variant in _cell_settings(grid):
+            cell_algo = get_algo(variant.algo) if variant is not None and variant.algo else algo
+            if cell_algo.discrete != get_algo(task.default_algo).discrete:  # a variant's learner: said, not swapped
+                skipped.append(f"{task.name}, {method} with {cell_algo.name} (variant {variant.name}): "
+                               f"{cell_algo.name} needs {'discrete' if cell_algo.discrete else 'continuous'} actions")
+                continue
+            schedule = dict(grid.schedule)
+            if smoke:
+                schedule.update({k: v for k, v in cell_algo.smoke.items() if k in _SCHEDULE_KEYS})
+            if epochs is not None:
+                schedule["epochs"] = epochs
             hyper = {**grid.hyperparameters, **(variant.hyperparameters if variant else {})}
             if smoke:
-                hyper.update(algo.smoke.get("hyperparameters", {}))
+                hyper.update(cell_algo.smoke.get("hyperparameters", {}))
             # the grid's shared task parameters where they apply; a variant's own always (it names them)
             env_kwargs = {**(grid.env_kwargs if task.grid_env_kwargs else {}), **(variant.env_kwargs if variant else {})}
             for velocity in velocities:
                 velocity = task.parameters()["velocity"] if velocity is None else velocity
                 cell = Cell(task.name, method, velocity, variant.name if variant else None)
-                templates.append((cell, dict(task=task.name, method=method, algo=algo.name, velocity=velocity,
-                                             hyperparameters=tuple(sorted(hyper.items())),
+                templates.append((cell, dict(task=task.name, method=method, algo=cell_algo.name,
+                                             velocity=velocity, hyperparameters=tuple(sorted(hyper.items())),
                                              env_kwargs=tuple(sorted(env_kwargs.items())), **schedule)))
     # seed-major, then the grid's cell order, tasks inside a cell: an early stop leaves a figure of every task
     order = {settings: k for k, settings in enumerate((m, v.name if v else None) for m, v in _cell_settings(grid))}
@@ -340,4 +369,15 @@ def _expand(grid: Grid, n_seeds: int, epochs: int | None, smoke: bool, resolve: 
             if resolve:
                 config = config.resolved()
             runs.setdefault(config.run_id if resolve else config, (cell, config))
-    return list(runs.values()), skipped
+    # stable: run_last's methods after every other run, each part still seed-major
+    return sorted(runs.values(), key=lambda run: run[0].method in grid.run_last), skipped
+
+
+def _run_last(names: list[str], methods: tuple[str, ...]) -> tuple[str, ...]:
+    """``run_last``'s methods, each one the grid runs."""
+    names = tuple(get_method(m).name for m in names)
+    stray = [m for m in names if m not in methods]
+    if stray:
+        raise ValueError(f"'run_last' names {', '.join(stray)}, which 'methods' does not list; "
+                         f"choose from {', '.join(methods)}")
+    return names

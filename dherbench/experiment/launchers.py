@@ -3,7 +3,8 @@
 No scheduler of our own: each run is one ``runner.run_one`` call and the
 engine (concurrent.futures, Ray, submitit) does the placing. Every run trains
 with one torch thread (``train.build_run`` sets it), so one worker per core
-uses the machine fully.
+uses the machine fully. ``LaunchOptions`` says how (the launcher, the number
+of jobs, ``force``, the cluster), checked once, when it is made.
 
 Every launcher stops on the first Ctrl-C or SIGTERM (``interrupt``): nothing
 more is scheduled, runs in flight are stopped (locally their workers unwind
@@ -26,8 +27,10 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
 from pathlib import Path
 
+from ..checks import check_integer
 from . import workers
 from .config import RunConfig
 from .interrupt import WorkerLost, sigint_ignored, stop_signals
@@ -40,22 +43,54 @@ RAY_CONNECT_TIMEOUT_S = 10.0  # a Ray head's port that does not accept within th
 RAY_JOIN_TIMEOUT_S = 20.0  # nor is a port that accepts but does not let ray.init finish within this
 
 
-def launch(configs: Sequence[RunConfig], out: str | Path, jobs: int, launcher: str = "local", force: bool = False,
-           on_update: Callable[[dict], None] | None = None, ray_address: str | None = None,
-           slurm_cluster: str | None = None) -> list[dict]:
-    """Run every config; returns one result dict per run (status done/skipped/failed/...)."""
-    if launcher not in LAUNCHERS:
-        raise ValueError(f"unknown launcher {launcher!r}; choose one of {', '.join(LAUNCHERS)}")
-    if isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1:
-        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
-    args = [(c.to_dict(), str(out), force) for c in configs]
+@dataclass(frozen=True)
+class LaunchOptions:
+    """How a grid's runs are launched, checked once, when made: a bad launcher or job count is a one-line
+    ``ValueError`` before anything is planned or started."""
+
+    jobs: int | None = None  # parallel runs; None: one per core
+    launcher: str = "local"  # one of LAUNCHERS
+    force: bool = False  # retrain finished runs too
+    ray_address: str | None = None  # a Ray cluster to join (ray launcher); None: a private Ray on this machine
+    slurm_cluster: str | None = None  # submitit's cluster (slurm launcher); None: Slurm
+
+    def __post_init__(self):
+        if self.launcher not in LAUNCHERS:
+            raise ValueError(f"unknown launcher {self.launcher!r}; choose one of {', '.join(LAUNCHERS)}")
+        if self.jobs is not None:
+            object.__setattr__(self, "jobs", check_integer("jobs", self.jobs))
+
+    @property
+    def workers(self) -> int:
+        """The number of runs trained at once."""
+        return self.jobs or os.cpu_count() or 1
+
+    def check_cluster(self, connect: bool = True) -> None:
+        """The cluster's part, as a one-line error before any run is planned: Slurm is there (``sbatch``), and
+        with ``connect`` a Ray head to join answers."""
+        if self.launcher == "slurm":
+            check_slurm(self.slurm_cluster)
+        if self.launcher == "ray" and self.ray_address and connect:
+            check_ray_address(self.ray_address)
+
+
+def launch(configs: Sequence[RunConfig], out: str | Path, options: LaunchOptions | None = None,
+           on_update: Callable[[dict], None] | None = None, **fields) -> list[dict]:
+    """Run every config; returns one result dict per run (status done/skipped/failed/...).
+
+    ``options`` or, in its place, its fields by name (``launch(configs, out, jobs=2, launcher="ray")``).
+    """
+    if options is not None and fields:
+        raise TypeError("launch takes options or their fields by name, not both")
+    options = options or LaunchOptions(**fields)
+    args = [(c.to_dict(), str(out), options.force) for c in configs]
     if not args:
         return []
-    if launcher == "local":
-        return _local(args, int(jobs), on_update)
-    if launcher == "ray":
-        return _ray(args, int(jobs), on_update, ray_address)
-    return _slurm(args, out, on_update, slurm_cluster)
+    if options.launcher == "local":
+        return _local(args, options.workers, on_update)
+    if options.launcher == "ray":
+        return _ray(args, options.workers, on_update, options.ray_address)
+    return _slurm(args, out, on_update, options.slurm_cluster)
 
 
 def _local(args, jobs, on_update) -> list[dict]:

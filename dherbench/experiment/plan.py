@@ -27,9 +27,8 @@ import pyarrow.parquet as pq
 
 from . import store
 from .config import RunConfig
-from .inventory import safe_state
 from .provenance import SPEED_REVISION, cpu_model, recorded_cpu_model, recorded_speed_revision
-from .runner import RunState
+from .runner import RunState, safe_state
 
 # CPU seconds per training episode (its share of the test episodes and checkpoints included) where no
 # stored run has measured it. DDPG: 28-31 s per epoch of 100 training and 20 test episodes on an idle

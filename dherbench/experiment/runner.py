@@ -70,6 +70,16 @@ def run_state(config: RunConfig | StoredRun, out: str | Path) -> RunState:
     return RunState(config.run_id, state, rows, config.epochs, cpu, detail, resumable)
 
 
+def safe_state(config: RunConfig | StoredRun, out: str | Path) -> RunState:
+    """``run_state`` of a resolved or stored run, with any unreadable file in the folder reported as
+    "corrupt" instead of raised."""
+    try:
+        return run_state(config, out)
+    except Exception as error:
+        return RunState(config.run_id, "corrupt", 0, config.epochs, 0.0,
+                        f"unreadable run folder ({type(error).__name__}: {error})")
+
+
 def run_one(config_dict: dict, out: str, force: bool = False, on_epoch=None, stop_after: int | None = None) -> dict:
     """Train one run to completion if it needs it. Returns {run_id, status, seconds, error}.
 

@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from ..baselines.goal_view import InitialGoalTracker, InitialGoalView
 from ..baselines.methods import ALGOS, REPLAYS
 from ..baselines.normalizer import BaselinesNormalize
+from ..checks import check_integer
 from ..environments import make_env
 from ..seam import sb3
 from . import checkpoint, store
@@ -254,7 +255,7 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
     run is left as an interrupted one is: resumable (checkpoint kept, no policy).
     """
     config = config.resolved()
-    last = config.epochs if stop_after is None else min(config.epochs, _check_stop_after(stop_after))
+    last = config.epochs if stop_after is None else min(config.epochs, check_integer("stop_after", stop_after))
     folder = store.run_dir(out, config.run_id)
     run = build_run(config)
     store.write_json(folder / store.CONFIG, stored_config(config, run.effective))
@@ -279,12 +280,6 @@ def train(config: RunConfig, out: str | Path = "results", on_epoch: Callable[[di
     if last == config.epochs:
         finish(run, folder)
     return rows
-
-
-def _check_stop_after(stop_after) -> int:
-    if isinstance(stop_after, bool) or not isinstance(stop_after, int) or stop_after < 1:
-        raise ValueError(f"stop_after must be an integer >= 1, got {stop_after!r}")
-    return stop_after
 
 
 def finish(run: Run, folder: Path) -> None:

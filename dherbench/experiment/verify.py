@@ -22,6 +22,7 @@ from typing import Callable
 
 import pyarrow.parquet as pq
 
+from ..checks import is_number
 from . import provenance, store
 from .config import config_hash
 
@@ -338,7 +339,7 @@ def compare(stored: list[dict], retrained: list[dict]) -> tuple[list[Difference]
             continue
         first, a, b = unequal[0]
         epoch = stored[first].get("epoch", first)
-        numeric = [(x, y) for _, x, y in unequal if _is_number(x) and _is_number(y)]
+        numeric = [(x, y) for _, x, y in unequal if is_number(x) and is_number(y)]
         finite = [abs(x - y) for x, y in numeric if math.isfinite(x) and math.isfinite(y)]
         max_abs = max(finite) if finite else (None if not numeric else math.nan)
         nan_one_side = any(math.isnan(x) != math.isnan(y) for x, y in numeric)
@@ -355,10 +356,6 @@ def same_bits(a, b) -> bool:
 
 
 _ABSENT = type("Absent", (), {"__repr__": lambda self: "absent"})()
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _value(value) -> str:

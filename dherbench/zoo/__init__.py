@@ -14,7 +14,7 @@ there is one module per method and algorithm family (``CONFS``):
 
 Each entry is built from the configuration ``dherbench train`` resolves for
 that task, method and algorithm (``RunConfig.effective()``), so nothing is
-written twice: the paper's hyperparameters (the train cycle of one episode per
+written twice: the companion code's hyperparameters (the train cycle of one episode per
 env, then 40 batches of 256, for DDPG and TD3 the Gaussian noise 0.2),
 ``n_envs``, ``n_timesteps`` (the whole schedule: epochs x episodes x horizon),
 and ``replay_buffer_class`` / ``replay_buffer_kwargs`` (the method's options
@@ -23,7 +23,7 @@ also logs ``is_success`` to the zoo's monitor files (``plot_train -y success``)
 and checks at the start of training that ``--algo`` is one its module serves
 (``AlgorithmCheck``).
 
-A zoo run is not a run of the paper's protocol. It trains SB3's own classes
+A zoo run is not a run of dherbench's protocol. It trains SB3's own classes
 with the zoo's loop, so it does not reproduce:
 
 - Baselines HER's observation normaliser (updated once per stored episode
@@ -40,7 +40,7 @@ with the zoo's loop, so it does not reproduce:
   (``td_loss``: SB3's DQN has the Huber loss, as the default ``huber`` does;
   ``td_loss=squared`` has no zoo entry);
 - the epochs: each epoch's envs reseeded, then test episodes whose success is
-  any step's (the paper's rule); the zoo's ``EvalCallback`` (``--eval-freq``,
+  any step's (the companion code's count); the zoo's ``EvalCallback`` (``--eval-freq``,
   ``--eval-episodes``) counts the last step's ``is_success`` instead;
 - the initial-goal view (``--hp goal_view=initial``): entries run the live
   goal, dherbench's default;

@@ -5,9 +5,10 @@ where the figures it reads are not drawn); ``SECTIONS`` lists them in the report
 A new "why" is a module here and an entry in ``SECTIONS``.
 """
 
-from . import goal_view, snake_loss, speed_unit
+from . import catch_up, goal_view, learners, paper_vs_code, snake_loss, speed_unit
 from .section import Section
 
-SECTIONS = (goal_view.section, speed_unit.section, snake_loss.section)
+SECTIONS = (goal_view.section, speed_unit.section, catch_up.section, learners.section, snake_loss.section,
+            paper_vs_code.section)
 
 __all__ = ["SECTIONS", "Section"]

@@ -36,6 +36,9 @@ def _hypothesis_tests(baselines: tuple[str, ...]) -> tuple[Test, ...]:
         for b in baselines)
 
 
+# the question the finding answers, as README's summary asks it
+QUESTION = ("Does reading the goal at reset, as the Baselines code the paper cites does, cost Figure 3's "
+            "baselines their success?")
 HYPOTHESIS = _hypothesis_tests(HYPOTHESIS_BASELINES)
 DENSE_HYPOTHESIS = _hypothesis_tests(DENSE_BASELINES)
 
@@ -115,7 +118,7 @@ def section(frame: pd.DataFrame, figures: dict[str, FigureData]) -> Section:
     hypothesis = [evaluate_test(t, figures) for t in HYPOTHESIS]
     finding = hypothesis_finding(hypothesis)
     dense = [evaluate_test(t, figures) for t in DENSE_HYPOTHESIS]
-    return Section("Why the paper's Figure 3 looks as it does", finding, (
+    return Section("Why the paper's Figure 3 looks as it does", finding, question=QUESTION, lines=(
         "The paper takes DDPG and DDPG+HER from OpenAI Baselines, whose rollout reads the goal once, at reset: the "
         "policy's input, the stored transitions, the learning rewards and the relabelling all use where the goal "
         "was, not where it is. DHER comes from the companion code, whose rollout reads the goal after every step. "

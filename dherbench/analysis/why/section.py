@@ -11,6 +11,8 @@ class Section:
     title: str  # the report's heading, without "## "
     finding: str  # the answer in plain words, its headline in bold first ("**No.** ...")
     lines: tuple[str, ...]  # the body, markdown lines (the finding among them)
+    # the question the finding's headline answers, as README's summary asks it; "" where the title asks it
+    question: str = ""
 
     @property
     def headline(self) -> str:

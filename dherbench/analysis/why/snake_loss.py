@@ -14,7 +14,7 @@ import pandas as pd
 
 from ...baselines.methods import METHODS
 from ...environments import get_task
-from ..claims import CLOSE, SQUARED, WORKS, Test
+from ..claims import AROUND_800, CLOSE, SQUARED, WORKS, Test
 from ..figures import FigureData, MethodData
 from ..markdown import HYPOTHESIS_HEADER, format_hypothesis_test, schedule_line
 from ..scores import run_score
@@ -37,15 +37,19 @@ def return_bounds(reward_type: str) -> tuple[float, float]:
     return -float(horizon * far), 1.0 if reward_type == "dense2" else 0.0
 
 
+# the question the finding answers, as README's summary asks it
+QUESTION = "Does the TD loss explain the paper's DQN curve, DQN approaching DHER around 800 episodes?"
 RETURN_BOUND = return_bounds("sparse")[0]  # -50: a step costs -1 and an episode lasts at most 50 steps
 SNAKE_LOSSES = ((None, "Huber"), (SQUARED, "squared"))  # (figure 6/7's variant, the TD loss it runs)
+_AROUND = f"{AROUND_800[0]:g}-{AROUND_800[1]:g} episodes"  # claim 7's "around 800 episodes"
 SNAKE_TESTS: tuple[Test, ...] = (
     Test(f"Huber: DQN final < {WORKS}", "below", "final", (("6", "plain"),), threshold=WORKS),
     Test(f"squared: DQN final > {WORKS}", "above", "final", (("6", "plain", SQUARED),), threshold=WORKS),
     Test("DQN final: squared > Huber", "greater", "final", (("6", "plain", SQUARED),), (("6", "plain"),)),
-    Test(f"Huber: success at 800 episodes: |DHER - DQN| < {CLOSE}", "close", 800.0, (("6", "dher"),),
+    Test(f"Huber: success over {_AROUND}: DHER - DQN within {CLOSE}", "close", AROUND_800, (("6", "dher"),),
          (("6", "plain"),), threshold=CLOSE),
-    Test(f"squared: success at 800 episodes: |DHER - DQN| < {CLOSE}", "close", 800.0, (("6", "dher", SQUARED),),
+    Test(f"squared: success over {_AROUND}: DHER - DQN within {CLOSE}", "close", AROUND_800,
+         (("6", "dher", SQUARED),),
          (("6", "plain", SQUARED),), threshold=CLOSE),
 )
 
@@ -122,8 +126,8 @@ def snake_finding(results: list[TestResult]) -> str:
     if "no data" in (huber_fails, squared_works, approach_huber, approach_squared):
         return "**No data yet.** The tests above need at least 2 complete seeds of DQN and DHER in each reading."
     said = (f"With the companion's Huber loss DQN {_FAILS[huber_fails]}; with a squared loss it "
-            f"{_WORKS_[squared_works]}. At 800 episodes DQN is {_CLOSE_[approach_huber]} to DHER with Huber and "
-            f"{_CLOSE_[approach_squared]} with the squared loss.")
+            f"{_WORKS_[squared_works]}. Around 800 episodes ({_AROUND}) DQN is {_CLOSE_[approach_huber]} to DHER "
+            f"with Huber and {_CLOSE_[approach_squared]} with the squared loss.")
     if huber_fails == "supported" and approach_squared == "supported" and approach_huber != "supported":
         return ("**Yes: the paper's DQN curve fits a squared-loss DQN, not the companion's.** " + said +
                 " The loss is an unreported setting of the paper's Dy-Snake figures, as the goal view is of Figure 3's.")
@@ -145,7 +149,7 @@ def section(frame: pd.DataFrame, figures: dict[str, FigureData]) -> Section:
     results = [evaluate_test(t, figures) for t in SNAKE_TESTS]
     identity = dense_identity(figures)
     finding = snake_finding(results)
-    return Section("Why Dy-Snake's DQN fails", finding, (
+    return Section("Why Dy-Snake's DQN fails", finding, question=QUESTION, lines=(
         "The companion code trains every Dy-Snake method with OpenAI Baselines' deepq: a Huber TD loss (delta 1), "
         "gamma 1.0, double Q. A step costs -1 and an episode lasts at most 50 steps, its time-limit end stored as "
         f"terminal, so no return is below {RETURN_BOUND:.0f}. Under the Huber loss with gamma 1.0, plain DQN's "

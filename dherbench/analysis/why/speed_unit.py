@@ -22,6 +22,8 @@ from .goal_view import goal_view_table
 from .section import Section
 
 ANGLE, ARC = "3b", "3b-arc"  # Figure 3b's runs in the companion's unit (fig3 grid) and read as a speed (arc grid)
+# the question the finding answers, as README's summary asks it
+QUESTION = "Which unit of v = 0.011 gives the paper's Figure 3b, both baselines failing while DHER learns?"
 UNITS = ((ANGLE, "angle", "v radians per step, 1.1 mm"), (ARC, "arc", "v metres of arc per step, 11 mm"))
 VIEWS = ((None, "live goal"), (PUBLISHED, "as published"))
 
@@ -116,7 +118,7 @@ def section(frame: pd.DataFrame, figures: dict[str, FigureData]) -> Section | No
     finding = unit_finding(verdicts, missing)
     claim_header = ["| test | metric | estimate [95% CI] | P(improvement) [95% CI] | seeds | result | notes |",
                     "|---|---|---|---|---|---|---|"]
-    return Section("Why Figure 3b may have moved its goal faster: the speed unit", finding, (
+    return Section("Why Figure 3b may have moved its goal faster: the speed unit", finding, question=QUESTION, lines=(
         "The companion code advances Dy-Circling's goal by v radians per step (`speed_unit=angle`, the default), "
         "which on the 0.1 m circle is 1.1 mm per step at v = 0.011, a ninth of the 10 mm tolerance: every method "
         "reaches the goal there (Figure 3b's section). The paper says \"the velocity we use is v = 0.011\" for all "
