@@ -626,7 +626,7 @@ def _draw_curves(ax, data: FigureData, cells: list[MethodData], window: int, pan
     drawn = [m for m in cells if m.run_ids]
     if not drawn and not data.empty:  # a panel whose cells have no runs yet, beside panels that have some
         ax.text(0.5, 0.5, "no runs yet", transform=ax.transAxes, ha="center", va="center", fontsize=16, color="0.45")
-        ax.set_xticks([])
+        ax.set_xlim(0, max(float(m.x[-1]) for m in data.methods if len(m.x)) + 1)  # the drawn panels' span
     for k, m in enumerate(drawn):
         mean, low, high, _ = band(smoothed(m.matrix, window))
         seeds = data.seeds_label(m)  # the caption gives the common count and the band
