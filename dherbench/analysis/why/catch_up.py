@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from .. import stats
+from ...experiment.provenance import recorded_cpu_model
 from ..claims import MIN_SEEDS, ddpg_name
 from ..figures import FigureData, MethodData
 from ..markdown import bold, schedule_line
@@ -104,14 +105,15 @@ def identity_lines(figures: dict[str, FigureData]) -> list[str]:
 
 
 def _made_by(figures: dict[str, FigureData], run_id: str) -> tuple:
-    """(CPU type, dherbench version) a run's config.json records (None where it records none)."""
-    for data in figures.values():
+    """(CPU type, dherbench version) a run of the long figure or of Figure 3c records (None where it records
+    none)."""
+    for data in (figures[LONG], figures[FIG3C]):
         if data.selection is None or data.selection.frame.empty:
             continue
         rows = data.selection.frame[data.selection.frame["run_id"] == run_id]
         if len(rows):
-            provenance = (rows["config"].iloc[0] or {}).get("provenance") or {}
-            return (provenance.get("cpu") or {}).get("model"), provenance.get("dherbench_version")
+            saved = rows["config"].iloc[0] or {}
+            return recorded_cpu_model(saved), (saved.get("provenance") or {}).get("dherbench_version")
     return None, None
 
 
