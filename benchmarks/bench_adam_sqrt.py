@@ -24,11 +24,11 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-import torch as th  # noqa: E402
+import numpy as np
+import torch as th
 
-from dherbench.baselines.flat_adam import FlatAdam  # noqa: E402
-from dherbench.baselines.subnormals import flush_subnormals_in_steps  # noqa: E402
+from dherbench.baselines.flat_adam import FlatAdam
+from dherbench.baselines.subnormals import flush_subnormals_in_steps
 
 N = 250_000
 TINY = th.finfo(th.float32).tiny
@@ -94,8 +94,9 @@ def main() -> None:
     th.set_num_threads(1)
     cases = sqrt_cases()
     steps = {}
-    for label, floor, flush in (("before the floor", False, False), ("the floor (default)", True, False),
-                                ("the floor and flush_subnormals", True, True), ("flush_subnormals alone", False, True)):
+    settings = (("before the floor", False, False), ("the floor (default)", True, False),
+                ("the floor and flush_subnormals", True, True), ("flush_subnormals alone", False, True))
+    for label, floor, flush in settings:
         steps[label], size = critic_step(floor, flush)
     best: dict[str, float] = {}
     for _ in range(args.rounds):
@@ -109,7 +110,8 @@ def main() -> None:
     print("| values | torch sqrt | with the flush modes on | numpy sqrt | the floor (clamp_min, sqrt_) |")
     print("|---|---:|---:|---:|---:|")
     for kind in ("normal", "zero", "subnormal"):
-        print(f"| {kind} | {best[f'torch sqrt, {kind}']:.3f} | {best[f'torch sqrt with the flush modes on, {kind}']:.3f} | "
+        print(f"| {kind} | {best[f'torch sqrt, {kind}']:.3f} "
+              f"| {best[f'torch sqrt with the flush modes on, {kind}']:.3f} | "
               f"{best[f'numpy sqrt, {kind}']:.3f} | {best[f'clamp_min(tiny) then sqrt_ (the floor), {kind}']:.3f} |")
     print(f"\n(b) one FlatAdam step of a critic ({size:,} values), second moments 65% subnormal, ms\n")
     print("| step | ms | / before |")

@@ -33,8 +33,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from dherbench.baselines.dher_search import MatchIndex, find_matches  # noqa: E402
-from dherbench.environments.rewards import goal_distance, is_success  # noqa: E402
+from dherbench.baselines.dher_search import MatchIndex, find_matches
+from dherbench.environments.rewards import goal_distance, is_success
 
 SIZES = tuple(int(s) for s in sys.argv[1:]) or (100, 1_000, 10_000, 20_000)
 T, DIM, EPS = 50, 3, 0.01

@@ -22,7 +22,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 OUT = Path(__file__).parent / "results" / "precision"
 NET = {"net_arch": [256, 256, 256]}

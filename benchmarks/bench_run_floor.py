@@ -48,11 +48,11 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
-import torch as th  # noqa: E402
+import numpy as np
+import torch as th
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_training import PhaseTimer, plain_torch_update  # noqa: E402
+from bench_training import PhaseTimer, plain_torch_update
 
 VARIANTS = {"before": (False, False), "default": (True, False), "flushed": (True, True)}  # (floor_sqrt, flush)
 
@@ -80,12 +80,11 @@ def slow_share(model) -> tuple[float, float]:
 
 def epoch(saved: dict, state: dict | None, variant: str) -> dict:
     """One epoch trained as the train loop trains it; its CPU time by phase and its metrics row."""
+    from dherbench.baselines.flat_adam import FlatAdam
     from dherbench.baselines.subnormals import flush_subnormals_in_steps
     from dherbench.experiment import checkpoint
     from dherbench.experiment import train as train_module
     from dherbench.experiment.config import RunConfig
-
-    from dherbench.baselines.flat_adam import FlatAdam
 
     FlatAdam.floor_sqrt, flush = VARIANTS[variant]
     run = train_module.build_run(RunConfig.reproducing(saved))

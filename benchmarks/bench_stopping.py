@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # processes.py, shared with the tests
-from processes import SLOW_GRID, process_group, start_dherbench  # noqa: E402
+from processes import SLOW_GRID, process_group, start_dherbench
 
 
 def trial(signum: int, to_group: bool) -> tuple[float, int]:

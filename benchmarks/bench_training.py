@@ -10,7 +10,7 @@ by default. Both give bit-identical batches and updates
 (a) one DDPG update (3 x 256, batch 256, Dy-Reaching's Dict obs), ours vs the
     same networks' forward + backward + Adam in plain torch on pre-made tensors;
 (b) sample cost per batch of 256 for the HER / DHER / HER+ buffers;
-(c) one epoch at the paper's schedule (``--cycles`` of the 50 cycles, 2 episodes
+(c) one epoch at the companion's schedule (``--cycles`` of the 50 cycles, 2 episodes
     of 50 steps + 40 updates each, then the test episodes) split into collect /
     sample / update / evaluate / checkpoint, for each of the six methods, her
     with the inexact fused-Adam option, stock SB3 DDPG + HerReplayBuffer on the same
@@ -41,9 +41,9 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
-import torch as th  # noqa: E402
-import torch.nn.functional as F  # noqa: E402
+import numpy as np
+import torch as th
+import torch.nn.functional as F
 
 TEST_EPISODES = 20
 
@@ -54,8 +54,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the re
 @contextmanager
 def reference_buffers(enabled: bool = True):
     """Make build_run use the plain reference sampling of ``tests/oracles.py`` for every relabelling method."""
-    from dherbench.baselines import methods
     from oracles import REFERENCE_SAMPLING
+
+    from dherbench.baselines import methods
 
     saved = dict(methods.REPLAYS)
     if enabled:
@@ -72,9 +73,10 @@ FUSED_ADAM = {"policy_kwargs": {"net_arch": [256, 256, 256], "optimizer_kwargs":
 
 def build(method: str, optimised: bool, cycles: int = 50, test_episodes: int = TEST_EPISODES, hyper: dict = None):
     """A Dy-Reaching run of one epoch of ``cycles`` cycles; ``optimised=False``: the reference paths."""
+    from oracles import plain_ddpg_train, use_torch_adam
+
     from dherbench.experiment.config import RunConfig
     from dherbench.experiment.train import build_run
-    from oracles import plain_ddpg_train, use_torch_adam
 
     config = RunConfig("dy-reaching", method, epochs=1, episodes_per_epoch=2 * cycles, test_episodes=test_episodes,
                        hyperparameters=tuple(sorted((hyper or {}).items())))
@@ -155,7 +157,9 @@ def bench_update(updates: int, rounds: int) -> list[tuple[str, float]]:
     for _ in range(rounds):  # interleaved
         t["plain"].append(best(lambda: [plain() for _ in range(updates)], 1) / updates)
         for optimised, run in runs.items():
-            t[optimised].append(best(lambda: run.model.train(gradient_steps=updates, batch_size=256), 1) / updates)
+            def update(run=run):
+                run.model.train(gradient_steps=updates, batch_size=256)
+            t[optimised].append(best(update, 1) / updates)
     plain_s, before_s, after_s = min(t["plain"]), min(t[False]), min(t[True])
     return [
         ("(a) DDPG update, plain torch (ms)", plain_s * 1e3),
@@ -176,7 +180,9 @@ def bench_sample(batches: int, rounds: int) -> list[tuple[str, float]]:
             fill(run, 40)
         for optimised, run in runs.items():
             buffer, env = run.model.replay_buffer, run.model._vec_normalize_env
-            per[optimised] = best(lambda: [buffer.sample(256, env=env) for _ in range(batches)], rounds) / batches
+            def sample(buffer=buffer, env=env):
+                return [buffer.sample(256, env=env) for _ in range(batches)]
+            per[optimised] = best(sample, rounds) / batches
         before = "stock SB3" if method == "her" else "reference"
         rows.append((f"(b) {label} sample, {before} (ms/batch)", per[False] * 1e3))
         rows.append((f"(b) {label} sample, optimised (ms/batch)", per[True] * 1e3))
@@ -350,13 +356,14 @@ def bench_epochs(cycles: int, test_episodes: int, rounds: int) -> tuple[dict, li
             if name not in results or phases["epoch"] < results[name]["epoch"]:
                 results[name] = phases
     stock = results["stock SB3 DDPG+HER"]["epoch"]
+    her_before, her_after = results["ours her, before"]["epoch"], results["ours her, after"]["epoch"]
     ratios = [
         ("(c) her epoch before / stock SB3", results["ours her, before"]["epoch"] / stock),
         ("(c) her epoch after / stock SB3", results["ours her, after"]["epoch"] / stock),
-        ("(c) dher epoch before / her before", results["ours dher, before"]["epoch"] / results["ours her, before"]["epoch"]),
-        ("(c) dher epoch after / her after", results["ours dher, after"]["epoch"] / results["ours her, after"]["epoch"]),
+        ("(c) dher epoch before / her before", results["ours dher, before"]["epoch"] / her_before),
+        ("(c) dher epoch after / her after", results["ours dher, after"]["epoch"] / her_after),
         ("(c) her epoch after / before", results["ours her, after"]["epoch"] / results["ours her, before"]["epoch"]),
-        *[(f"(c) {m} epoch after / her after", results[f"ours {m}, after"]["epoch"] / results["ours her, after"]["epoch"])
+        *[(f"(c) {m} epoch after / her after", results[f"ours {m}, after"]["epoch"] / her_after)
           for m in ("herplus", "plain (DDPG)", "dense", "dense2")],
         ("(c) her epoch after + fused Adam (inexact) / stock SB3",
          results["ours her, after + fused Adam (inexact option)"]["epoch"] / stock),

@@ -1,4 +1,4 @@
-"""The training digests that tests/test_companion_settings.py compares against, made by the code at 94a65c1.
+"""The training digests that tests/test_companion_semantics.py compares against, made by the code at 94a65c1.
 
 That test checks that today's code under the old settings trains bit for bit as the code
 before the companion settings did under its defaults. Training digests depend on the CPU's
@@ -14,6 +14,7 @@ import hashlib
 
 import numpy as np
 import torch
+
 from dherbench.experiment import train
 from dherbench.experiment.config import RunConfig
 

@@ -25,7 +25,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from dherbench.experiment import verify  # noqa: E402
+from dherbench.experiment import verify
 
 
 def _rows(rows: list[dict]) -> list[dict]:

@@ -29,8 +29,8 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from dherbench.experiment import store, verify  # noqa: E402
-from dherbench.experiment.train import train  # noqa: E402
+from dherbench.experiment import store, verify
+from dherbench.experiment.train import train
 
 
 def growth(cpu: list[float]) -> float:

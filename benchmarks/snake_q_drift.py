@@ -143,7 +143,8 @@ def check_stored(run: Run, episodes: int) -> dict:
     n = buffer.size()
     obs, next_obs = buffer.observations["observation"][:n, 0], buffer.next_observations["observation"][:n, 0]
     done = buffer.dones[:n, 0].astype(bool)
-    achieved, desired = buffer.next_observations["achieved_goal"][:n, 0], buffer.next_observations["desired_goal"][:n, 0]
+    achieved = buffer.next_observations["achieved_goal"][:n, 0]
+    desired = buffer.next_observations["desired_goal"][:n, 0]
     caught = done & (np.abs(achieved - desired).sum(axis=1) == 0)
     move = np.abs(next_obs[:, :2] - obs[:, :2]).sum(axis=1)  # the snake's own move: 0 (clipped) or 1
     return {

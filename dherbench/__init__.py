@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 __version__ = "0.4.0"  # the one place the version is written; pyproject.toml reads it (set first: any
 # module may import it, during the package's own import too)
 
-from . import environments  # noqa: E402  (registers the tasks)
+from . import environments  # registers the tasks
 
 TASK_IDS: dict[str, str] = {spec.name: spec.env_id for spec in environments.TASKS.values()}
 """CLI task name -> Gymnasium id, e.g. ``TASK_IDS["dy-reaching"] == "dherbench/DyReaching-v0"``."""
@@ -25,7 +25,7 @@ _LAZY = ("DHERReplayBuffer", "HerPlusReplayBuffer", "METHOD_NAMES", "reward_type
 __all__ = ["__version__", "TASK_IDS", *_LAZY]
 
 if TYPE_CHECKING:
-    from .api import METHOD_NAMES, DHERReplayBuffer, HerPlusReplayBuffer, reward_type, sb3_replay
+    from .api import METHOD_NAMES, DHERReplayBuffer, HerPlusReplayBuffer, reward_type, sb3_replay  # noqa: F401
 
 
 def __getattr__(name: str):

@@ -15,12 +15,13 @@ from typing import Annotated
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperCommand
 
 from . import __version__
-from .experiment import store
 from .baselines.methods import ALGOS, METHODS
 from .checks import check_integer
 from .environments import TASKS
+from .experiment import store
 from .experiment.grid import available_grids
 from .experiment.interrupt import sigterm_as_interrupt
 from .experiment.verify import DEFAULT_EPOCHS as VERIFY_EPOCHS
@@ -621,15 +622,16 @@ def _retrain(checked, epochs: int) -> list:
                 head, n = f"[{k}/{len(checked)}] {t.run_id} {t.describe()}", min(epochs, t.epochs_stored)
                 if console.is_terminal:
                     with console.status(f"{head}: retraining {n} epoch(s)") as spinner:
-                        verdicts.append(checks.verify(t, epochs, on_epoch=lambda row: spinner.update(
-                            f"{head}: epoch {row['epoch'] + 1}/{n} trained")))
+                        def show(row, head=head, n=n, spinner=spinner):
+                            spinner.update(f"{head}: epoch {row['epoch'] + 1}/{n} trained")
+                        verdicts.append(checks.verify(t, epochs, on_epoch=show))
                     _say(f"{head}: {verdicts[-1].result()}")  # the spinner leaves no line behind
                 else:
                     _say(f"{head}: retraining {n} epoch(s)")
                     verdicts.append(checks.verify(t, epochs))
     except KeyboardInterrupt as interrupt:
         typer.echo("interrupted: nothing stored was written", err=True)
-        raise typer.Exit(getattr(interrupt, "exit_code", 130))
+        raise typer.Exit(getattr(interrupt, "exit_code", 130)) from None
     return verdicts
 
 
@@ -670,7 +672,8 @@ def verify(
     a temporary folder, removed afterwards; nothing stored is written. Bits hold per CPU type: runs made on
     another are skipped unless --any-cpu. Exit status: 0 all identical, 1 some differ, 2 bad input.
     """
-    from .experiment import provenance, verify as checks
+    from .experiment import provenance
+    from .experiment import verify as checks
 
     grid = runs[0] if len(runs) == 1 and (runs[0] in available_grids() or runs[0].endswith(".toml")) else None
     try:
@@ -705,18 +708,32 @@ def _require_runs(results: Path) -> None:
               "`dherbench run`)")
 
 
-@app.command(short_help="the paper's figures from stored metrics")
+class _PlotCommand(TyperCommand):
+    """`plot`, whose help lists the figure ids of the registry, read only when the help is shown: the registry's
+    package loads pandas and scipy, which the other commands, and the training workers that import this module,
+    do without."""
+
+    def format_help(self, ctx, formatter) -> None:
+        from .analysis.figures import FIGURES
+
+        [figures] = [param for param in self.params if param.name == "figures"]
+        figures.help = f"figure ids: {' '.join(FIGURES)} (default: all)"
+        super().format_help(ctx, formatter)
+
+
+@app.command(cls=_PlotCommand, short_help="the paper's figures from stored metrics")
 def plot(
-    figures: list[str] = typer.Argument(None, help="figure ids: 3a 3b 3c 4 5 6 7 velocity goalview overview "
-                                                         "(default: all)"),
+    figures: list[str] = typer.Argument(None),  # its help: ``_PlotCommand``
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder (reads runs/, writes figures/)"),
     format: str = typer.Option("png", "--format", help="png, pdf or svg"),
     smooth: int = typer.Option(None, "--smooth", help="curves as the mean of the last N evaluations (1: raw; "
                                "default: the figure's, 5 on Dy-Snake, 1 elsewhere); the caption names it"),
 ) -> None:
     """Draw the paper's figures from stored metrics into <results>/figures/fig<id>.<format>."""
+    from .analysis.curve_plots import check_smooth
     from .analysis.drawing import make_figures
-    from .analysis.figures import check_format, check_smooth, get_figure
+    from .analysis.figures import get_figure
+    from .analysis.plotting import check_format
 
     try:
         for figure_id in figures or []:

@@ -134,7 +134,7 @@ class CompanionStoreEpisode:
 
     @staticmethod
     def key(point) -> str:
-        return "%.2f,%.2f,%.2f" % (point[0], point[1], point[2])
+        return "%.2f,%.2f,%.2f" % (point[0], point[1], point[2])  # noqa: UP031  (the companion's own format)
 
     def store(self, slots, achieved, desired) -> None:
         for i in slots:

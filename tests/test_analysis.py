@@ -5,18 +5,17 @@ import os
 
 import imageio.v3 as iio
 import numpy as np
-import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from dherbench.analysis import FIGURES, load, make_figures, render_run, write_report
-from dherbench.experiment.train import stored_config
-from dherbench.analysis import stats
-from dherbench.analysis.figures import METHOD_COLORS, figure_data
+from dherbench.analysis import FIGURES, load, make_figures, render_run, stats, write_report
+from dherbench.analysis.figure_data import figure_data
+from dherbench.analysis.plotting import METHOD_COLORS
 from dherbench.analysis.report import evaluate_claims
 from dherbench.cli import app
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
+from dherbench.experiment.train import stored_config
 
 EPOCHS = 50  # the Fetch grids' schedule (fig3, goalview, velocity): a figure reads only its grid's schedule
 
@@ -142,12 +141,23 @@ def test_statistics_on_known_samples():
     assert list(count) == [2, 2, 1] and mean[2] == 1.0 and np.isnan(low[2]) and low[0] <= mean[0] <= high[0]
 
 
+def test_a_figure_s_interval_is_a_bootstrap_ci_from_3_seeds_and_the_seeds_range_below():
+    three = stats.mean([0.2, 0.6, 0.7])
+    assert stats.seed_interval([0.2, 0.6, 0.7]) == (three.value, three.low, three.high)
+    assert stats.seed_interval([0.2, 0.6]) == pytest.approx((0.4, 0.2, 0.6))
+    assert stats.seed_interval([0.4]) == (0.4, 0.4, 0.4) and stats.seed_interval([]) is None
+    mean, low, high, count = stats.seed_intervals(np.array([[0.0, 0.2, 1.0], [0.2, 0.4, np.nan]]))
+    assert list(count) == [2, 2, 1] and list(low) == [0.0, 0.2, 1.0] and list(high) == [0.2, 0.4, 1.0]
+    assert [stats.band_label(n) for n in (1, 2, 3)] == ["no band", "band: range of the 2 seeds",
+                                                         "band: 95% bootstrap CI"]
+
+
 # --- verdicts, report -----------------------------------------------------------------------------------------
 
 
 def test_verdicts_match_the_known_answers(synthetic):
     frame = load(synthetic)
-    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task}
+    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.kind == "curves"}
     verdicts = {c.claim.number: c for c in evaluate_claims(figures)}
     assert verdicts[1].verdict == "supported"  # clear win
     assert verdicts[2].verdict == "inconclusive" and not verdicts[2].tests[0].missing  # overlap
@@ -206,6 +216,16 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
 
 
 # --- figures --------------------------------------------------------------------------------------------------
+
+
+def test_every_figure_names_its_kind():
+    from dherbench.analysis.figures import FIGURE_KINDS, FigureSpec
+
+    assert {spec.kind for spec in FIGURES.values()} == set(FIGURE_KINDS)
+    assert [fid for fid, spec in FIGURES.items() if spec.kind != "curves"] == ["velocity", "goalview", "goalview-arc",
+                                                                               "overview"]
+    with pytest.raises(ValueError, match="unknown kind 'bars'"):
+        FigureSpec("x", "X", "fig3", kind="bars")
 
 
 def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
@@ -359,7 +379,7 @@ def _write_grid_cells(root, grid, task, smoke, skip=(), velocity=None):
 
 def test_a_smoke_figure_expects_the_smoke_grids_seeds_and_says_smoke(tmp_path):
     """A finished `run fig3 --smoke` is one seed per cell: not "4 of 5 seeds missing", and its title says smoke."""
-    from dherbench.analysis.figures import state_title
+    from dherbench.analysis.figure_data import state_title
     from dherbench.experiment.grid import load_grid
 
     grid = load_grid("fig3")
@@ -508,11 +528,10 @@ def test_the_published_variant_is_drawn_in_its_method_s_colour_with_another_line
     [published] = [line for line in ax.get_lines() if line.get_label().startswith("DDPG+HER (as published")]
     assert live.get_color() == published.get_color() == METHOD_COLORS["her"]
     assert live.get_marker() == published.get_marker() and published.get_markerfacecolor() == "white"
-    from dherbench.analysis.figures import _style
+    from dherbench.analysis.plotting import cell_style
 
     data = figure_data(load(tmp_path), FIGURES["3a"])
-    spec = FIGURES["3a"]
-    assert _style(data.cell("her"), spec)[0] != _style(data.cell("her", "published"), spec)[0]  # its own dashes
+    assert cell_style(data.cell("her"))[0] != cell_style(data.cell("her", "published"))[0]  # its own dashes
 
 
 def test_snake_figures_draw_one_panel_per_td_loss_with_each_method_alike_in_both(tmp_path, monkeypatch):
@@ -570,7 +589,7 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
         write_run(tmp_path, "dy-snake", "dense", seed, np.full(n, 0.5), epochs=n, hyperparameters=squared)
         write_run(tmp_path, "dy-snake", "dense2", seed, np.full(n, 0.6), epochs=n, hyperparameters=squared)
     frame = load(tmp_path)
-    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.task}
+    figures = {fid: figure_data(frame, spec) for fid, spec in FIGURES.items() if spec.kind == "curves"}
     from dherbench.analysis.why.snake_loss import dense_identity
 
     assert "with the Huber loss on 2 of 2 seeds; with the squared loss on 0 of 2 seeds" in dense_identity(figures)
@@ -595,7 +614,7 @@ def test_why_dy_snakes_dqn_fails_tables_each_runs_q_and_reads_the_paper_s_curve(
 
 
 def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says_so(tmp_path):
-    from dherbench.analysis.figures import smoothed
+    from dherbench.analysis.curve_plots import smoothed
 
     matrix = np.array([[0.0, 1.0, 0.0, 1.0], [1.0, 1.0, np.nan, np.nan]])
     out = smoothed(matrix, 2)
@@ -604,9 +623,9 @@ def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says
     for seed in range(2):
         write_run(tmp_path, "dy-snake", "dher", seed, rising(0.9, 3.0, seed, n=200), epochs=200, episodes_per_epoch=20)
     [default] = make_figures(tmp_path, ["6"])
-    from dherbench.analysis.figures import _smoothing_note, figure_data as data_of
+    from dherbench.analysis.curve_plots import smoothing_note
 
-    note = _smoothing_note(data_of(load(tmp_path), FIGURES["6"]), FIGURES["6"].smooth)
+    note = smoothing_note(figure_data(load(tmp_path), FIGURES["6"]), FIGURES["6"].smooth)
     assert FIGURES["6"].smooth == 5 and note.startswith("curves smoothed") and "100 training episodes" in note
     raw = make_figures(tmp_path, ["6"], smooth=1)[0]
     assert raw.path == default.path and _variance(raw.path) > 10

@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
+from test_analysis import rising, write_run
 
 from dherbench.analysis import load, make_figures
-from dherbench.analysis.figures import FIGURES, figure_data
+from dherbench.analysis.figure_data import figure_data
+from dherbench.analysis.figures import FIGURES
 from dherbench.analysis.why import catch_up
 from dherbench.experiment.grid import expand, load_grid
-
-from test_analysis import rising, write_run
 
 LONG = 150
 

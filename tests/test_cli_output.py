@@ -5,15 +5,17 @@ import json
 import re
 import shlex
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from dherbench.cli import app
+from dherbench.environments import TASKS
 from dherbench.experiment import store
 from dherbench.experiment.train import stored_config
-from dherbench.environments import TASKS
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
 COMMANDS = ("envs", "algos", "train", "run", "sweep", "status", "plot", "report", "render", "verify")
@@ -290,6 +292,20 @@ def test_run_help_names_every_shipped_grid():
 
     text = " ".join(_invoke("run", "--help").output.split())
     assert available_grids() and all(name in text for name in available_grids())
+
+
+def test_plot_help_names_every_figure_of_the_registry():
+    from dherbench.analysis.figures import FIGURES
+
+    words = _invoke("plot", "--help").output.split()
+    assert all(figure_id in words for figure_id in FIGURES), words
+
+
+def test_the_command_line_loads_neither_pandas_nor_scipy_until_a_command_needs_them():
+    """Each training worker imports it too; `plot --help` reads the figures' registry only when it is shown."""
+    code = "import sys, dherbench.cli; print([name for name in ('pandas', 'scipy') if name in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 # --- smoke runs stay out of the reference results ------------------------------------------------------------

@@ -8,6 +8,7 @@ import copy
 
 import numpy as np
 import pytest
+from oracles import CompanionStoreEpisode
 from stable_baselines3.common.vec_env import DummyVecEnv
 from typer.testing import CliRunner
 
@@ -16,8 +17,6 @@ from dherbench.baselines.companion_search import CompanionMatchIndex, companion_
 from dherbench.cli import app
 from dherbench.environments import make_env
 from dherbench.experiment.config import RunConfig
-
-from oracles import CompanionStoreEpisode
 
 T = 10  # steps per recorded episode
 EPISODES_PER_ENV = 8  # the buffer's capacity, in episodes of each of its two envs

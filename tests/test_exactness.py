@@ -8,6 +8,7 @@ policy calls with torch's Adam.
 import numpy as np
 import pytest
 import torch as th
+from oracles import REFERENCE_SAMPLING, plain_ddpg_train, use_torch_adam
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -18,8 +19,6 @@ from dherbench.environments import make_env
 from dherbench.experiment import checkpoint
 from dherbench.experiment.config import RunConfig
 from dherbench.experiment.train import build_run
-
-from oracles import REFERENCE_SAMPLING, plain_ddpg_train, use_torch_adam
 
 
 @pytest.fixture(scope="module")

@@ -59,6 +59,14 @@ def test_the_package_has_no_import_circle():
     assert find_cycle(graph) is None, " -> ".join(find_cycle(graph))
 
 
+def test_the_figures_registry_reads_no_runs_and_draws_nothing():
+    """figures (the registry) -> figure_data (the runs) -> plotting -> curve_plots, final_plots, sweep_figure ->
+    drawing: the registry is plain data, under every module that assembles or draws a figure."""
+    graph = import_graph()
+    assert not {m for m in graph["dherbench.analysis.figures"] if m.startswith("dherbench.analysis.")}
+    assert "dherbench.analysis.figures" in graph["dherbench.analysis.figure_data"]
+
+
 def test_the_cycle_finder_finds_a_circle():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None

@@ -6,7 +6,9 @@ import pytest
 
 from dherbench.analysis import load, make_figures
 from dherbench.analysis.claims import CLAIMS
-from dherbench.analysis.figures import FIGURES, curve_panels, figure_data, panel_legend
+from dherbench.analysis.curve_plots import curve_panels, panel_legend
+from dherbench.analysis.figure_data import figure_data
+from dherbench.analysis.figures import FIGURES
 from dherbench.analysis.verdicts import evaluate_claims
 from dherbench.analysis.why import SECTIONS
 from dherbench.analysis.why import learners as why_learners

@@ -3,13 +3,13 @@
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from test_analysis import rising, write_run
 
 from dherbench.analysis import load, stats
-from dherbench.analysis.figures import FIGURES, figure_data
+from dherbench.analysis.figure_data import figure_data
+from dherbench.analysis.figures import FIGURES
 from dherbench.analysis.why import SECTIONS, paper_vs_code
 from dherbench.experiment import store
-
-from test_analysis import rising, write_run
 
 COMPANION = {"replay.search": "companion"}
 CURRENT = {"next_goal": "current"}

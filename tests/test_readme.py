@@ -23,7 +23,7 @@ def test_readme_shows_dher_in_your_own_code():
 @pytest.mark.parametrize("code", BLOCKS, ids=[f"block{i}" for i in range(len(BLOCKS))])
 def test_readme_python_block_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # an example that writes files writes them here
-    exec(compile(code, f"README.md python block", "exec"), {"__name__": "__readme__"})
+    exec(compile(code, "README.md python block", "exec"), {"__name__": "__readme__"})
 
 
 def test_running_md_lists_every_shipped_grid():
@@ -33,3 +33,11 @@ def test_running_md_lists_every_shipped_grid():
     table = text[text.index("| grid | what it runs |"):].split("\n\n", 1)[0]
     listed = re.findall(r"^\| `([\w-]+)` \|", table, flags=re.M)
     assert sorted(listed) == available_grids(), "list each grid in docs/running.md's table, with its description"
+
+
+def test_ci_runs_the_readmes_test_command():
+    """`.ci/run` runs the README's test command as written (lint included): what a new user pastes is what CI
+    checks."""
+    text = README.read_text(encoding="utf-8")
+    command = re.search(r"^# install, then lint and run the tests\n(.+)$", text, flags=re.M).group(1)
+    assert command in (README.parent / ".ci" / "run").read_text(encoding="utf-8")

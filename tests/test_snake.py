@@ -11,8 +11,8 @@ import pytest
 from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils.env_checker import check_env
 
+from dherbench.environments.dy_snake import CELL_PX, FOOD_COLOR, SNAKE_COLOR, SNAKE_PRESETS, DySnakeEnv
 from dherbench.environments.laws import GridStepLaw
-from dherbench.environments.dy_snake import FOOD_COLOR, SNAKE_COLOR, SNAKE_PRESETS, CELL_PX, DySnakeEnv
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 

@@ -199,9 +199,8 @@ def test_a_relabelled_success_is_done_in_every_method(filled, name):
 def test_fetch_relabelling_is_unchanged_by_the_hook_and_the_done_rule(monkeypatch):
     """On Dy-Reaching (goal not in the observation, episodes run to the horizon) every relabelled
     batch equals the one built with plain goal replacement and the stored done flags."""
-    from test_exactness import assert_same_samples, feed, make
-
     from stable_baselines3.common.vec_env import VecNormalize
+    from test_exactness import assert_same_samples, feed, make
 
     env = VecNormalize(DummyVecEnv([lambda: make_env("dy-reaching") for _ in range(2)]), norm_obs=True,
                        norm_reward=False, clip_obs=5.0, epsilon=1e-4, gamma=0.98)

@@ -1,12 +1,12 @@
 """Figure 3b read as a speed: the arc grid's figure and the report's speed-unit section, on synthetic runs."""
 
 import pytest
+from test_analysis import rising, write_run
 
 from dherbench.analysis import load, make_figures, write_report
-from dherbench.analysis.figures import FIGURES, figure_data
+from dherbench.analysis.figure_data import figure_data
+from dherbench.analysis.figures import FIGURES
 from dherbench.analysis.why import speed_unit
-
-from test_analysis import rising, write_run
 
 ARC = {"speed_unit": "arc"}
 PUBLISHED = {"goal_view": "initial"}

@@ -12,10 +12,10 @@ import pytest
 from typer.testing import CliRunner
 
 from dherbench.cli import app
-from dherbench.experiment.train import stored_config
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
 from dherbench.experiment.runner import run_one
+from dherbench.experiment.train import stored_config
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "runs"
 

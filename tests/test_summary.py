@@ -6,6 +6,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from test_analysis import rising, write_run
 from typer.testing import CliRunner
 
 from dherbench.analysis.claims import Test as ClaimTest
@@ -13,8 +14,6 @@ from dherbench.analysis.report import write_report
 from dherbench.analysis.summary import END, START, check_readme, readme_summary, statistic, write_readme
 from dherbench.analysis.why import snake_loss
 from dherbench.cli import app
-
-from test_analysis import rising, write_run
 
 ROOT = Path(__file__).resolve().parents[1]
 

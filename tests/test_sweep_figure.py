@@ -2,15 +2,13 @@
 
 import numpy as np
 import pytest
+from test_analysis import EPOCHS, _has_colour, _variance, write_run
 from typer.testing import CliRunner
 
-from dherbench.analysis import FIGURES, load, make_figures
-from dherbench.analysis.figures import METHOD_COLORS
-from dherbench.analysis.figures import mean_interval
+from dherbench.analysis import FIGURES, METHOD_COLORS, load, make_figures, stats
 from dherbench.analysis.sweep_figure import scores, sweep_data, sweep_figure_spec, sweep_table
 from dherbench.cli import app
 from dherbench.experiment.grid import expand, load_grid, sweep_grid
-from test_analysis import EPOCHS, _has_colour, _variance, write_run
 
 
 def test_the_default_sweep_is_the_velocity_grid_and_options_narrow_it():
@@ -39,11 +37,11 @@ def test_the_sweep_figure_draws_each_cell_against_speed_with_the_report_s_scores
     assert list(data.points) == [0.001, 0.011, 0.016] and data.partial
     dher = [scores(data.points[v].cell("dher"), "final") for v in levels]
     assert [float(np.mean(s)) for s in dher] == pytest.approx([0.95, 0.75, 0.35])
-    mean, low, high = mean_interval(dher[2])
+    mean, low, high = stats.seed_interval(dher[2])
     assert low <= mean <= high and mean == pytest.approx(0.35)
     her_auc = scores(data.points[0.001].cell("her"), "auc")
     assert her_auc == pytest.approx([0.5] * 3)  # a straight line from 0 to 1: half the area
-    assert mean_interval(scores(data.points[0.001].cell("herplus"), "final")) is None
+    assert stats.seed_interval(scores(data.points[0.001].cell("herplus"), "final")) is None
     table = "\n".join(sweep_table(data))
     assert "| DHER | 0.016 | 3 / 5 | 0.35 [" in table and "| HER+ | 0.001 | 0 / 5 | - | - |" in table
     assert "| DDPG+HER (as published, goal at reset) | 0.011 | 3 / 5 | 0.00 [0.00, 0.00] | 0.00 [0.00, 0.00] |" in table

@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 from dherbench.baselines.methods import METHODS
 from dherbench.cli import app
 from dherbench.environments import TASKS
-from dherbench.experiment.config import RunConfig
 from dherbench.experiment import store
+from dherbench.experiment.config import RunConfig
 from dherbench.experiment.train import train
 
 COLUMNS = [

@@ -9,8 +9,9 @@ Matplotlib, SB3 and MuJoCo are imported only by the functions that need them.
 """
 
 from .drawing import make_figures, plot_figure
-from .figures import FIGURES, FORMATS, METHOD_COLORS, FigureSpec
+from .figures import FIGURES, FigureSpec
 from .load import load, select
+from .plotting import FORMATS, METHOD_COLORS
 from .render import find_run, render_run
 from .report import CLAIMS, evaluate_claims, write_report
 

@@ -1,7 +1,8 @@
 """Drawing the paper's figures into files: one entry point for every kind (curves, final, sweep, overview).
 
-It sits above ``figures`` and ``sweep_figure``, which each draw their own kinds, so the package reads top down:
-a figure module never imports the module that dispatches to it.
+A figure's ``FigureSpec.kind`` picks how its data is assembled (``figure_data``, ``sweep_figure``) and drawn
+(``curve_plots``, ``final_plots``, ``sweep_figure``). It sits above them, so the package reads top down: a figure
+module never imports the module that dispatches to it.
 """
 
 from __future__ import annotations
@@ -11,9 +12,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from .figures import (FIGURES, FigureSpec, _row_label, check_format, check_smooth, figure_data, figure_state,
-                      final_data, get_figure, overview_data, plot_curves, plot_final, plot_overview)
+from .curve_plots import check_smooth, plot_curves
+from .figure_data import figure_data, figure_state, final_data, overview_data
+from .figures import FIGURES, FigureSpec, get_figure
+from .final_plots import plot_final, plot_overview
 from .load import load
+from .plotting import check_format
 from .sweep_figure import plot_sweep, sweep_data
 
 
@@ -55,15 +59,8 @@ def plot_figure(frame: pd.DataFrame, figure_id: str | FigureSpec, out_dir: str |
     if spec.kind == "overview":
         data = overview_data(frame, spec.grid)
         plot_overview(data, path)
-        missing = []
-        for i, method in enumerate(data.methods):
-            short = data.counts[i] < data.expected[i]
-            if short.any():
-                missing.append(f"{_row_label(method)}: {int(short.sum())} of {int((data.expected[i] > 0).sum())} "
-                               f"cells short of complete seeds ({int((data.expected[i] - data.counts[i])[short].sum())}"
-                               f" of {int(data.expected[i].sum())} runs not complete)")
-        return FigureResult(spec.id, path, data.partial, data.empty, missing, data.notes, data.smoke)
-    data = figure_data(frame, spec)
+        return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes, data.smoke)
+    data = figure_data(frame, spec)  # kind "curves"
     plot_curves(data, path, smooth)
     return FigureResult(spec.id, path, data.partial, data.empty, data.missing_lines(), data.notes, data.smoke)
 

@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from .claims import AS_PUBLISHED, CLAIMS, LIKE_FOR_LIKE, PUBLISHED, Claim
-from .figures import FigureData
+from .figure_data import FigureData
 from .markdown import bold, format_test
 from .verdicts import ClaimResult, combine, evaluate_test
 

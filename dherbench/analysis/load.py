@@ -32,6 +32,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..baselines.methods import split_replay
+from ..checks import as_integer
 from ..environments import get_task
 from ..experiment import store
 from ..experiment.config import hashed_form, stored_env_kwargs
@@ -83,7 +85,7 @@ def _schedule_key(config: dict, ignore: frozenset = frozenset()) -> str:
         if isinstance(algorithm.get("arguments"), dict):
             algorithm["arguments"] = {k: v for k, v in algorithm["arguments"].items() if k not in ignored_hyper}
         shared["algorithm"] = algorithm
-    shared["replay_overrides"] = {k: v for k, v in request["hyperparameters"].items() if k.startswith("replay.")}
+    shared["replay_overrides"] = split_replay(request["hyperparameters"])[1]
     # the request's own fields, for the report's schedule line (they add nothing to the comparison)
     shared.update(request)
     return json.dumps(shared, sort_keys=True, default=str)
@@ -139,7 +141,7 @@ def _read_run(folder: Path) -> pd.DataFrame:
         raise ValueError(f"metrics.parquet lacks columns {missing}")
     metrics = metrics.sort_values("epoch").drop_duplicates("epoch", keep="last").reset_index(drop=True)
     epochs = config.get("epochs")
-    epochs = int(epochs) if isinstance(epochs, (int, float)) and not isinstance(epochs, bool) else len(metrics)
+    epochs = as_integer(epochs) if as_integer(epochs) is not None else len(metrics)
     per_epoch = config.get("episodes_per_epoch")
     if "episodes" not in metrics.columns:
         metrics["episodes"] = (metrics["epoch"] + 1) * (per_epoch or np.nan)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from . import stats
-from .figures import FigureData
+from .figure_data import FigureData
 from .scores import cell_scores
 from .verdicts import TestResult, group_missing
 

@@ -58,8 +58,8 @@ def find_run(results_dir: str | Path, run: str) -> Path:
 def _no_policy(folder: Path, config: dict, results_dir) -> str:
     """Why a run has no model.zip, and the command that gets it one."""
     from ..experiment.config import StoredRun
-    from ..experiment.runner import safe_state
     from ..experiment.recipe import train_command
+    from ..experiment.runner import safe_state
 
     try:
         state = safe_state(StoredRun.from_stored(config, folder.name), results_dir)

@@ -17,11 +17,11 @@ from pathlib import Path
 import pandas as pd
 
 from ..experiment import store
-from . import stats
-from . import last_step
+from . import last_step, stats
 from .claims import CLAIMS, CLOSE, MIN_SEEDS, READINGS, WORKS, ZERO
 from .drawing import make_figures
-from .figures import FIGURES, FigureData, figure_data
+from .figure_data import FigureData, figure_data
+from .figures import FIGURES
 from .findings import FIGURE_FINDINGS
 from .load import load
 from .markdown import DIGITS, bold, figure_table, format_test, schedule_line

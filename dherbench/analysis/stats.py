@@ -14,14 +14,20 @@ arch < 8, and arch 7.2 fails to import under pandas 3 (measured).
 
 A sample with fewer than 2 values has no interval (NaN bounds); callers treat
 that as "not enough data".
+
+What a figure draws around a mean over seeds is ``seed_intervals``: the
+bootstrap CI from ``MIN_SEEDS_FOR_CI`` seeds on, the seeds' range below, where a
+resampled "95% CI" of so few values would be only their range anyway. Every
+figure's bars and bands, and the words their captions use for them, come from
+here.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy import stats as sps
@@ -32,6 +38,8 @@ SEED = 0
 IQM_TRIM = 0.25
 # IQM trims int(IQM_TRIM * n) runs from each end: none below 4 runs, where it is the mean and is not shown as an IQM
 IQM_MIN_RUNS = 4
+MIN_SEEDS_FOR_CI = 3  # a figure's interval: a bootstrap CI from this many seeds on, the seeds' range below
+SEED_INTERVAL = f"a 95% bootstrap CI from {MIN_SEEDS_FOR_CI} seeds on, the seeds' range below"  # as captions say it
 
 
 @dataclass(frozen=True)
@@ -157,6 +165,37 @@ def mean_band(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         low[columns] = np.minimum(result.confidence_interval.low, mean_[columns])
         high[columns] = np.maximum(result.confidence_interval.high, mean_[columns])
     return mean_, low, high, count
+
+
+def seed_intervals(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per column of a (seeds x points) matrix with NaN for absent values: the mean over the seeds present and
+    the interval a figure draws around it, a 95% bootstrap CI from ``MIN_SEEDS_FOR_CI`` seeds on, the seeds'
+    range below (one seed: its value), NaN without seeds; and the count of seeds."""
+    matrix = np.asarray(matrix, dtype=float)
+    mean_, low, high, count = mean_band(matrix)
+    few = (count > 0) & (count < MIN_SEEDS_FOR_CI)
+    if few.any():
+        low[few] = np.nanmin(matrix[:, few], axis=0)
+        high[few] = np.nanmax(matrix[:, few], axis=0)
+    return mean_, low, high, count
+
+
+def seed_interval(values) -> tuple[float, float, float] | None:
+    """(mean, low, high) of one score per seed, as ``seed_intervals`` draws it; None: no seed."""
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return None
+    mean_, low, high, _ = seed_intervals(values[:, None])
+    return float(mean_[0]), float(low[0]), float(high[0])
+
+
+def band_label(n: int) -> str:
+    """What the band around a curve of ``n`` seeds is (one seed's range is the curve itself: no band)."""
+    if n >= MIN_SEEDS_FOR_CI:
+        return "band: 95% bootstrap CI"
+    if n >= 2:
+        return f"band: range of the {n} seeds"
+    return "no band"
 
 
 def final_score(y: np.ndarray, fraction: float = 0.1) -> float:

@@ -2,12 +2,14 @@
 
 Figures 4 and 5 show Dy-Reaching's curves at one goal speed each; the
 question the velocity sweep asks is how each method's result changes with the
-speed. A sweep figure (``FigureSpec.velocities``) draws, per cell of its grid
-(each method, and each variant of it: the baselines live and as published),
-the mean over complete runs at every velocity with its interval (a 95%
-bootstrap CI from 3 seeds, the seeds' range at 2, none at 1), in two panels:
-final success and AUC. Scores are those of the report (complete runs only,
-unsmoothed); the cells and seeds expected come from the figure's grid.
+speed. A sweep figure (kind "sweep", against ``FigureSpec.velocities``) draws,
+per cell of its grid (each method, and each variant of it: the baselines live
+and as published), the mean over complete runs at every velocity with its
+interval (``stats.seed_interval``: a 95% bootstrap CI from 3 seeds on, the
+seeds' range below), in two panels: final success and AUC. Scores are those of
+the report (complete runs only, unsmoothed); the cells and seeds expected come
+from the figure's grid. Its data, drawing and table live together here, as one
+kind of figure that the command `dherbench sweep` also draws on its own.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ import pandas as pd
 
 from ..environments import get_task
 from . import stats
-from .figures import (FIGURES, METHOD_COLORS, MIN_SEEDS_FOR_CI, FigureData, FigureParts, FigureSpec,
-                      MethodData, _figure, _footnote, _save, _style, figure_data, mean_interval, smoke_alike,
-                      state_title)
+from .figure_data import FigureData, FigureParts, MethodData, figure_data, smoke_alike, state_title
+from .figures import FIGURES, FigureSpec
+from .plotting import METHOD_COLORS, cell_style, footnote, pyplot, save_figure
 from .scores import FINAL_FRACTION, run_score
 
 # (metric, the panel's axis label)
@@ -56,7 +58,7 @@ def sweep_figure_spec(grid) -> FigureSpec:
         return dataclasses.replace(shipped, grid=grid)
     return FigureSpec("sweep-velocity", f"Velocity sweep: {get_task(task).paper_name}, final success and AUC "
                       "against the goal's speed", grid, task, None, tuple(grid.methods),
-                      algo_label=get_task(task).default_algo, velocities=tuple(grid.velocities))
+                      kind="sweep", algo_label=get_task(task).default_algo, velocities=tuple(grid.velocities))
 
 
 def _shipped_variants():
@@ -79,7 +81,7 @@ def scores(m: MethodData, metric: str) -> np.ndarray:
 
 def plot_sweep(data: SweepData, path: Path) -> None:
     """Two panels (final success, AUC) against velocity; each cell a line through its means, with intervals."""
-    plt = _figure()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(SWEEP_METRICS), figsize=(12.0, 4.6), dpi=100, sharey=True)
     title = state_title(data.spec.title, data)
     fig.suptitle(title, fontsize=11, x=0.01, ha="left")
@@ -101,14 +103,14 @@ def plot_sweep(data: SweepData, path: Path) -> None:
             offset = span * 0.02 * (k - (len(cells) - 1) / 2)  # side by side, so equal means stay visible
             xs, means, lows, highs = [], [], [], []
             for v, point in data.points.items():
-                found = mean_interval(scores(point.cell(method, variant), metric))
+                found = stats.seed_interval(scores(point.cell(method, variant), metric))
                 if found is not None:
                     xs.append(v + offset)
                     means.append(found[0])
                     lows.append(found[0] - found[1])
                     highs.append(found[2] - found[0])
             m = data.points[velocities[0]].cell(method, variant)
-            linestyle, marker, face = _style(m, data.spec)
+            linestyle, marker, face = cell_style(m)
             color = METHOD_COLORS.get(method)
             if not xs:  # in the legend all the same, so that a partial figure names every cell
                 handles += ax.plot([], [], color=color, linestyle=linestyle, marker=marker,
@@ -121,15 +123,15 @@ def plot_sweep(data: SweepData, path: Path) -> None:
         axes[-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7,
                         framealpha=0.85, borderaxespad=0.0)
     footer = (f"per run: final success (mean over the last {FINAL_FRACTION:.0%} of epochs) and AUC (area under the test-success curve "
-              f"over its span); points: the mean over complete runs; bars: a 95% bootstrap CI from "
-              f"{MIN_SEEDS_FOR_CI} seeds on, the seeds' range below; cells side by side at each velocity")
+              f"over its span); points: the mean over complete runs; bars: {stats.SEED_INTERVAL}; cells side by "
+              "side at each velocity")
     missing = data.missing_lines()
-    note = _footnote([data.spec.caption, footer] + ([f"missing: {'; '.join(missing)}"] if missing else []),
+    note = footnote([data.spec.caption, footer] + ([f"missing: {'; '.join(missing)}"] if missing else []),
                      width=170)
     fig.text(0.01, 0.01, note, fontsize=6.5, color="0.3", va="bottom", ha="left")
     fig.subplots_adjust(left=0.055, right=0.72, top=0.9, wspace=0.08, bottom=0.14 + 0.03 * (note.count("\n") + 1))
     try:
-        _save(fig, path)
+        save_figure(fig, path)
     finally:
         plt.close(fig)
 

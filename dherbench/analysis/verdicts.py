@@ -16,7 +16,7 @@ import numpy as np
 
 from . import stats
 from .claims import CLAIMS, LIKE_FOR_LIKE, MIN_SEEDS, Claim, Test
-from .figures import FigureData
+from .figure_data import FigureData
 from .load import without_task
 from .scores import cell_scores
 

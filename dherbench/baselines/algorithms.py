@@ -48,10 +48,10 @@ import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, SAC, TD3
-from stable_baselines3.td3.policies import MultiInputPolicy
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.type_aliases import RolloutReturn
 from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.td3.policies import MultiInputPolicy
 
 from ..seam import sb3, torch_optim
 from . import methods

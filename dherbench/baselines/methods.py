@@ -13,7 +13,6 @@ from __future__ import annotations
 import copy
 import inspect
 from dataclasses import dataclass, field
-
 from functools import cached_property
 from importlib import import_module
 
@@ -136,7 +135,8 @@ def split_replay_options(method: Method, hyperparameters: dict) -> tuple[dict, d
         unknown = sorted(set(options) - set(valid))
         if unknown:
             raise ValueError(f"unknown replay option {', '.join(REPLAY_PREFIX + u for u in unknown)} for method "
-                             f"{method.name} ({cls.__name__}); choose from {', '.join(REPLAY_PREFIX + v for v in valid)}")
+                             f"{method.name} ({cls.__name__}); "
+                             f"choose from {', '.join(REPLAY_PREFIX + v for v in valid)}")
         # a buffer names the values of its options that take only a few (``OPTION_CHOICES``; the first the default)
         for name, choices in getattr(cls, "OPTION_CHOICES", {}).items():
             if name in options and options[name] not in choices:
@@ -227,7 +227,8 @@ ALGOS: dict[str, AlgoSpec] = {
                 learning_starts=1000, target_update_interval=500, train_freq=1, gradient_steps=1,
                 policy_kwargs={"net_arch": [32, 32]},
             ),
-            n_envs=1, episodes_per_epoch=20, test_episodes=10, epochs=200, normalizer=None, cycle_per_episode=False,  # 200 x 20 x 50 = 200k steps
+            # 200 x 20 x 50 = 200k steps
+            n_envs=1, episodes_per_epoch=20, test_episodes=10, epochs=200, normalizer=None, cycle_per_episode=False,
             smoke={"epochs": 2, "episodes_per_epoch": 10, "test_episodes": 2,
                    "hyperparameters": {"learning_starts": 100}},
             choices={"td_loss": Choice(TD_LOSSES,

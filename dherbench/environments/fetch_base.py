@@ -8,7 +8,9 @@ what the paper changes: the goal moves by a law every step, the tolerance is
 Step order follows the companion code: unless the freeze holds it, the goal
 moves by its law, then the parent applies the action, steps the physics and
 observes, so observation and reward see the new goal (the paper's
-r(s_t, a_t, g_{t+1})). The freeze (``freeze``; the paper does not mention one):
+r(s_t, a_t, g_{t+1})). The freeze (``freeze``): the paper's goals "change at
+every timestep" (section 3.1) whatever the agent does (section 4.1), which is
+``"off"``; the companion's Fetch tasks hold a caught goal, which is the default:
 
 - ``"recheck"`` (companion code, default): at the start of every step, the goal
   stays put if the achieved goal is within eps of it, and moves on again once

@@ -74,7 +74,8 @@ class TaskSpec:
         for name in sorted(set(kwargs) & set(self.named_settings)):
             choices, choice = self.named_settings[name], kwargs[name]
             if not isinstance(choice, str) or choice not in choices:
-                raise ValueError(f"unknown {name} {choice!r} for {self.name}; choose one of {', '.join(sorted(choices))}")
+                raise ValueError(f"unknown {name} {choice!r} for {self.name}; "
+                                 f"choose one of {', '.join(sorted(choices))}")
             for parameter, value in choices[choice].items():
                 if parameter in expanded and expanded[parameter] != value:
                     raise ValueError(f"{parameter}={expanded[parameter]!r} contradicts {name}={choice} "

@@ -23,7 +23,6 @@ from ..seam import sb3
 from . import store
 
 
-
 def _filled_rows(buffer) -> int:
     return buffer.buffer_size if buffer.full else buffer.pos
 

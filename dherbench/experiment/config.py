@@ -180,7 +180,8 @@ class RunConfig:
         """Python names of the classes this run is built from (recorded with the provenance, not hashed)."""
         from ..baselines.methods import ALGOS, METHODS, REPLAYS
 
-        return {"task": qualified_name(get_task(self.task).env_class), "algorithm": qualified_name(ALGOS[self.algo].cls),
+        return {"task": qualified_name(get_task(self.task).env_class),
+                "algorithm": qualified_name(ALGOS[self.algo].cls),
                 "replay": qualified_name(REPLAYS[METHODS[self.method].replay].cls)}
 
     def to_dict(self) -> dict:

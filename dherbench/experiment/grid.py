@@ -352,7 +352,8 @@ def _expand(grid: Grid, n_seeds: int, epochs: int | None, smoke: bool, resolve: 
             if smoke:
                 hyper.update(cell_algo.smoke.get("hyperparameters", {}))
             # the grid's shared task parameters where they apply; a variant's own always (it names them)
-            env_kwargs = {**(grid.env_kwargs if task.grid_env_kwargs else {}), **(variant.env_kwargs if variant else {})}
+            env_kwargs = {**(grid.env_kwargs if task.grid_env_kwargs else {}),
+                          **(variant.env_kwargs if variant else {})}
             for velocity in velocities:
                 velocity = task.parameters()["velocity"] if velocity is None else velocity
                 cell = Cell(task.name, method, velocity, variant.name if variant else None)

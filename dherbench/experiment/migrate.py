@@ -149,7 +149,7 @@ def _rekey_checkpoint(path: Path, run_id: str) -> None:
 
 # Settings added to the code after runs were stored, and the value of each that computes what the code
 # computed before the setting existed (each equivalence is held by a test of the change that added it:
-# tests/test_companion_settings.py, tests/test_snake_companion.py). A stored configuration without
+# tests/test_companion_semantics.py, tests/test_snake_companion.py). A stored configuration without
 # the setting is translated by adding that value; the run is then re-keyed only if today's code
 # reproduces the translated configuration exactly (``RunConfig.reproducing``). Keys: (section, key).
 FETCH = ("dy-reaching", "dy-circling", "dy-pushing")
@@ -225,7 +225,8 @@ def translate_run(folder: Path, dry_run: bool = False) -> Migration:
     except ValueError as error:
         return Migration(folder, name, None, "refused", str(error))
     if (folder.parent / new_id).exists():
-        return Migration(folder, name, new_id, "refused", f"{folder.parent / new_id} exists: the same run is stored twice")
+        return Migration(folder, name, new_id, "refused",
+                         f"{folder.parent / new_id} exists: the same run is stored twice")
     if dry_run:
         return Migration(folder, name, new_id, "would move", "settings added since, at their earlier values")
     _rekey_metrics(folder / store.METRICS, new_id)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import json
 
+from ..checks import is_integer
 from .config import RunConfig, canonical
 
 PROBE_BUFFER = 1_000
@@ -48,7 +49,7 @@ def _build(effective: dict, seed: int) -> None:
     try:
         arguments = copy.deepcopy(algo["arguments"])
         size = arguments.get("buffer_size")
-        if isinstance(size, int) and not isinstance(size, bool) and size > PROBE_BUFFER:
+        if is_integer(size, PROBE_BUFFER + 1):
             arguments["buffer_size"] = PROBE_BUFFER
         ALGOS[algo["name"]].cls(algo["policy"], env, replay_buffer_class=REPLAYS[replay["name"]].cls,
                                 replay_buffer_kwargs=copy.deepcopy(replay["options"]), seed=seed, device="cpu",

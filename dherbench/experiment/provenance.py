@@ -11,10 +11,12 @@ from __future__ import annotations
 import platform
 import subprocess
 import sys
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
+
+from ..checks import as_integer, is_integer
 
 # The training code's speed revision, recorded with every run: bumped by a change after which the same run
 # costs markedly less (or more) CPU, so that the plan reads its speed from runs trained as the next ones will
@@ -64,7 +66,7 @@ def recorded_speed_revision(saved: dict) -> int:
     """The speed revision a stored run's config.json records (``SPEED_REVISION``); 1 where it records none."""
     record = saved.get("provenance") if isinstance(saved, dict) else None
     revision = record.get("speed_revision") if isinstance(record, dict) else None
-    return revision if isinstance(revision, int) and not isinstance(revision, bool) else 1
+    return as_integer(revision) if is_integer(revision) else 1
 
 
 @lru_cache(maxsize=1)
@@ -103,6 +105,6 @@ def provenance() -> dict:
         "platform": platform.platform(),
         "cpu": cpu(),
         "speed_revision": SPEED_REVISION,
-        "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "written_at": datetime.now(UTC).isoformat(timespec="seconds"),
         **_git(),
     }

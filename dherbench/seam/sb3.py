@@ -3,7 +3,7 @@
 Hook methods our subclasses override or call are checked on the classes at
 import. Instance attributes exist only once an object is built; they are read
 and written through the functions below, which turn an ``AttributeError``
-into a one-line ``SeamError`` (and ``tests/test_seam.py`` builds the objects
+into a one-line ``SeamError`` (and ``tests/test_library_privates.py`` builds the objects
 to check every one of them).
 """
 
@@ -35,7 +35,7 @@ ALGORITHM_CALLS = ("_update_learning_rate",)
 HER_BUFFER_CALLS = ("_sample_goals", "_normalize_obs", "_normalize_reward")
 VEC_NORMALIZE_CALLS = ("_normalize_obs",)
 
-# instance attributes (checked where used, and by tests/test_seam.py on built objects)
+# instance attributes (checked where used, and by tests/test_library_privates.py on built objects)
 MODEL_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num")
 DQN_COUNTERS = ("_n_calls", "exploration_rate")  # DQN's target-update clock and epsilon
 MODEL_STATE = ("_last_obs", "_last_original_obs", "_last_episode_starts", "_vec_normalize_env")
@@ -121,7 +121,7 @@ def init_her_buffer_without_infos(buffer: HerReplayBuffer, buffer_size: int, obs
     SB3 builds that array before it knows whether anything reads it: one dict per
     row and env, 2e6 dicts for a 1e6-row run (most of a second, ~90 MB), which a
     buffer that copies no info dicts then throws away. Everything else is set as
-    SB3 2.9's constructor sets it (``tests/test_seam.py`` holds the two equal,
+    SB3 2.9's constructor sets it (``tests/test_library_privates.py`` holds the two equal,
     attribute by attribute); the caller sets ``infos``.
     """
     DictReplayBuffer.__init__(buffer, buffer_size, observation_space, action_space, device=device, n_envs=n_envs,

@@ -17,11 +17,11 @@ import math
 import numpy as np
 import pandas as pd
 
-from .. import stats
 from ...experiment.provenance import recorded_cpu_model
+from .. import stats
 from ..claims import MIN_SEEDS, ddpg_name
-from ..figures import FigureData, MethodData
-from ..markdown import bold, schedule_line
+from ..figure_data import FigureData, MethodData
+from ..markdown import schedule_line
 from ..scores import FINAL_FRACTION, run_score
 from .section import Section
 

@@ -10,9 +10,17 @@ from __future__ import annotations
 import pandas as pd
 
 from .. import stats
-from ..claims import (DENSE_BASELINES, GOAL_VIEW_BASELINES, HYPOTHESIS_BASELINES, PUBLISHED, ROBOT, Test,
-                      cells_of, ddpg_name)
-from ..figures import FigureData
+from ..claims import (
+    DENSE_BASELINES,
+    GOAL_VIEW_BASELINES,
+    HYPOTHESIS_BASELINES,
+    PUBLISHED,
+    ROBOT,
+    Test,
+    cells_of,
+    ddpg_name,
+)
+from ..figure_data import FigureData
 from ..markdown import HYPOTHESIS_HEADER, format_hypothesis_test, schedule_line
 from ..scores import cell_scores
 from ..verdicts import TestResult, evaluate_test, group_missing
@@ -94,6 +102,11 @@ def hypothesis_finding(results: list[TestResult], baselines: tuple[str, ...] = H
     return f"{headline} {each} The table above gives each task."
 
 
+def _difference(x, y) -> str:
+    """The pooled difference of two cells' scores, "-" where either has none."""
+    return stats.pooled_difference([(x, y)]).format() if len(x) and len(y) else "-"
+
+
 def goal_view_table(figures: dict[str, FigureData], figure_ids=ROBOT, baselines=GOAL_VIEW_BASELINES) -> list[str]:
     """Per task and baseline: final success live and as published, and DHER's, with their differences."""
     lines = ["| task | baseline | live goal | as published | live - as published | DHER | DHER - as published | "
@@ -103,7 +116,7 @@ def goal_view_table(figures: dict[str, FigureData], figure_ids=ROBOT, baselines=
         dher = cell_scores(data, "dher", "final")
         for b in baselines:
             live, published = cell_scores(data, b, "final"), cell_scores(data, b, "final", PUBLISHED)
-            diff = (lambda x, y: stats.pooled_difference([(x, y)]).format() if len(x) and len(y) else "-")
+            diff = _difference
             lines.append(f"| {data.spec.title.split(': ')[1].split(',')[0]} | {ddpg_name(b)} | {stats.mean(live).format()} "
                          f"({len(live)}) | {stats.mean(published).format()} ({len(published)}) | "
                          f"{diff(live, published)} | {stats.mean(dher).format()} ({len(dher)}) | "

@@ -19,7 +19,7 @@ import pandas as pd
 from ...baselines.methods import ALGOS
 from .. import stats
 from ..claims import MIN_SEEDS, Test
-from ..figures import FigureData, MethodData
+from ..figure_data import FigureData, MethodData
 from ..markdown import schedule_line
 from ..scores import cell_scores
 from ..verdicts import TestResult, decide, evaluate_test
@@ -43,7 +43,9 @@ def learners(data: FigureData) -> list[tuple[str, str | None]]:
 def learner_test(algo: str, variant: str | None, metric: str) -> Test:
     """DHER - HER under one learner: the claims' "greater" test on the figure's two cells of that learner."""
     label = ALGOS[algo].label
-    cell = (lambda method: (FIGURE, method) if variant is None else (FIGURE, method, variant))
+    def cell(method: str) -> tuple:
+        return (FIGURE, method) if variant is None else (FIGURE, method, variant)
+
     return Test(f"{label}: DHER > {label}+HER", "greater", metric, (cell("dher"),), (cell("her"),))
 
 

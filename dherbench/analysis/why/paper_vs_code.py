@@ -28,9 +28,18 @@ import pandas as pd
 from ...environments import get_task
 from .. import stats
 from ..claims import CLOSE, MIN_SEEDS, ZERO, Test, ddpg_name
-from ..figures import FIGURES, FigureData, FigureSpec, figure_data, figure_grid
-from ..markdown import (DIGITS, HYPOTHESIS_HEADER, estimate_columns, figure_table, format_hypothesis_test,
-                        metric_name, schedule_line, table_cell)
+from ..figure_data import FigureData, figure_data
+from ..figures import FIGURES, FigureSpec, figure_grid
+from ..markdown import (
+    DIGITS,
+    HYPOTHESIS_HEADER,
+    estimate_columns,
+    figure_table,
+    format_hypothesis_test,
+    metric_name,
+    schedule_line,
+    table_cell,
+)
 from ..scores import cell_scores
 from ..verdicts import TestResult, decide, evaluate_test
 from .section import Section
@@ -38,13 +47,14 @@ from .section import Section
 TITLE = "Where the paper's text and its code disagree"
 QUESTION = "Where the paper's text and the companion code disagree, does the code's choice change the results?"
 METHODS = ("her", "dher")
-SEARCH = FigureSpec("search", "DHER's match search: Dy-Pushing, v = 0.011", "search", "dy-pushing", 0.011, METHODS)
+SEARCH = FigureSpec("search", "DHER's match search: Dy-Pushing, v = 0.011", "search", "dy-pushing", 0.011, METHODS,
+                    kind="curves")
 NEXT_GOAL = FigureSpec("nextgoal", "The critic's target goal: Dy-Pushing, v = 0.011", "nextgoal", "dy-pushing",
-                       0.011, METHODS)
+                       0.011, METHODS, kind="curves")
 # the pilot's tasks, each with the Figure 3 panel whose stored runs hold the default freeze
 FREEZE_TASKS = (("dy-reaching", "3a"), ("dy-pushing", "3c"))
 FREEZE = {task: FigureSpec(f"freeze-{task}", f"Goals that never stop: {task}, v = 0.011", "freeze", task, 0.011,
-                           METHODS) for task, _ in FREEZE_TASKS}
+                           METHODS, kind="curves") for task, _ in FREEZE_TASKS}
 DEFAULT_FREEZE = "recheck"
 # (stored column, how the tables name it): the pilot's three scores, each its runs' final value
 FREEZE_COLUMNS = (("test_success_rate", "any-step success"), ("test_final_success_rate", "last-step success"),

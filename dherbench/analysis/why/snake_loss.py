@@ -15,7 +15,7 @@ import pandas as pd
 from ...baselines.methods import METHODS
 from ...environments import get_task
 from ..claims import AROUND_800, CLOSE, SQUARED, WORKS, Test
-from ..figures import FigureData, MethodData
+from ..figure_data import FigureData, MethodData
 from ..markdown import HYPOTHESIS_HEADER, format_hypothesis_test, schedule_line
 from ..scores import run_score
 from ..verdicts import TestResult, evaluate_test

@@ -13,9 +13,20 @@ from __future__ import annotations
 
 import pandas as pd
 
-from ..claims import (AS_PUBLISHED, CLAIMS, HYPOTHESIS_BASELINES, LIKE_FOR_LIKE, PUBLISHED, WORKS, Claim, Reading,
-                      Test, cells_of, ddpg_name)
-from ..figures import FigureData
+from ..claims import (
+    AS_PUBLISHED,
+    CLAIMS,
+    HYPOTHESIS_BASELINES,
+    LIKE_FOR_LIKE,
+    PUBLISHED,
+    WORKS,
+    Claim,
+    Reading,
+    Test,
+    cells_of,
+    ddpg_name,
+)
+from ..figure_data import FigureData
 from ..markdown import HYPOTHESIS_HEADER, bold, format_hypothesis_test, format_test, schedule_line
 from ..verdicts import TestResult, combine, evaluate_claims, evaluate_test, group_missing
 from .goal_view import goal_view_table

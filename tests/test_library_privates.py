@@ -83,7 +83,7 @@ def test_every_replay_buffer_keeps_the_constructor_contract():
     for name, replay in REPLAYS.items():
         defaults = init_defaults(replay.cls)
         assert set(TASK_FACTS) <= set(defaults), name
-        assert callable(getattr(replay.cls, "epoch_metrics")), name
+        assert callable(replay.cls.epoch_metrics), name
         assert all(defaults[f] is not inspect.Parameter.empty for f in TASK_FACTS), name
 
 
