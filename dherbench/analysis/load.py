@@ -140,8 +140,9 @@ def _read_run(folder: Path) -> pd.DataFrame:
     if missing:
         raise ValueError(f"metrics.parquet lacks columns {missing}")
     metrics = metrics.sort_values("epoch").drop_duplicates("epoch", keep="last").reset_index(drop=True)
-    epochs = config.get("epochs")
-    epochs = as_integer(epochs) if as_integer(epochs) is not None else len(metrics)
+    epochs = as_integer(config.get("epochs"))
+    if epochs is None:
+        epochs = len(metrics)
     per_epoch = config.get("episodes_per_epoch")
     if "episodes" not in metrics.columns:
         metrics["episodes"] = (metrics["epoch"] + 1) * (per_epoch or np.nan)
