@@ -269,8 +269,8 @@ def train(
     algo: str = typer.Option(None, help=f"one of {', '.join(ALGOS)}; default: ddpg, or dqn on dy-snake"),
     hp: list[str] = typer.Option(None, "--hp", help="hyperparameter override NAME=VALUE (repeatable), e.g. "
                                  "td_loss=squared (DQN: a squared TD loss, which keeps Dy-Snake's Q bounded; the "
-                                 "companion's is huber) or goal_view=initial (DDPG: stock Baselines HER); `dherbench algos` lists "
-                                 "every name, default and choice"),
+                                 "companion's is huber) or goal_view=initial (DDPG: stock Baselines HER); "
+                                 "`dherbench algos` lists every name, default and choice"),
     env: list[str] = typer.Option(None, "--env", help="task parameter NAME=VALUE (repeatable)"),
     results: Path = typer.Option(DEFAULT_RESULTS, "--results", help="results folder"),
     force: bool = typer.Option(False, help="retrain even if this run is already finished"),

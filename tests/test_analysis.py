@@ -6,6 +6,7 @@ import os
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from stored_runs import EPOCHS, has_colour, rising, variance, write_run
 from typer.testing import CliRunner
 
 from dherbench.analysis import FIGURES, load, make_figures, render_run, stats, write_report
@@ -16,38 +17,6 @@ from dherbench.cli import app
 from dherbench.experiment import store
 from dherbench.experiment.config import RunConfig
 from dherbench.experiment.train import stored_config
-
-EPOCHS = 50  # the Fetch grids' schedule (fig3, goalview, velocity): a figure reads only its grid's schedule
-
-
-def write_run(root, task, method, seed, curve, velocity=None, epochs=EPOCHS, episodes_per_epoch=None,
-              test_episodes=None, hyperparameters=(), env_kwargs=(), q_mean=-1.0, final_curve=None):
-    """A stored run as train() leaves it: config.json and one metrics row per epoch of ``curve`` (any-step test
-    success; ``final_curve``: last-step success, default the same)."""
-    config = RunConfig(task, method, seed=seed, velocity=velocity, epochs=epochs,
-                       episodes_per_epoch=episodes_per_epoch, test_episodes=test_episodes,
-                       hyperparameters=tuple(sorted(dict(hyperparameters).items())),
-                       env_kwargs=tuple(sorted(dict(env_kwargs).items()))).resolved()
-    folder = store.run_dir(root, config.run_id)
-    store.write_json(folder / store.CONFIG, stored_config(config.resolved(), config.resolved().effective()))
-    rows = [{
-        "run_id": config.run_id, "task": config.task, "method": method, "algo": config.algo,
-        "velocity": float(config.velocity), "seed": seed, "epoch": e, "episodes": (e + 1) * config.episodes_per_epoch,
-        "env_steps": (e + 1) * config.episodes_per_epoch * 50, "updates": e, "train_success_rate": float(s),
-        "test_success_rate": float(s), "test_final_success_rate": float(s if final_curve is None else final_curve[e]),
-        "test_final_distance": 0.1,
-        "critic_loss": 0.0, "actor_loss": 0.0, "q_mean": float(q_mean), "dher_matches": 0, "dher_matches_found": 0,
-        "dher_assembled_fraction": 0.0, "train_s": 1.0, "wall_s": 1.0, "n_envs": 2, "checkpoint_s": 0.0,
-    } for e, s in enumerate(curve)]
-    store.write_metrics(folder / store.METRICS, rows)
-    return config.run_id
-
-
-def rising(top, speed, seed, n=EPOCHS, noise=0.03):
-    """A learning curve that rises towards ``top``; ``speed`` = epochs to get most of the way."""
-    rng = np.random.default_rng(seed)
-    x = np.arange(1, n + 1)
-    return np.clip(top * (1 - np.exp(-x / speed)) + rng.normal(0, noise, n), 0, 1)
 
 
 @pytest.fixture(scope="module")
@@ -83,17 +52,6 @@ def synthetic(tmp_path_factory):
             write_run(root, "dy-snake", method, seed, rising(1.0, speed, noise_seed, n=200, noise=0.04),
                       epochs=200, episodes_per_epoch=20, test_episodes=10)
     return root
-
-
-def _variance(path):
-    image = iio.imread(path).astype(float)
-    return float(image[..., :3].std())
-
-
-def _has_colour(path, hex_colour, tolerance=12):
-    image = iio.imread(path)[..., :3].astype(int)
-    rgb = np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)])
-    return bool((np.abs(image - rgb).max(axis=-1) <= tolerance).sum() > 50)
 
 
 # --- loading --------------------------------------------------------------------------------------------------
@@ -212,7 +170,8 @@ def test_report_lists_scores_claims_versions_and_links(synthetic):
     assert "Figure 4: Dy-Reaching, low velocity v = 0.001 (no data)" in text
     # the velocity sweep's figure and its numbers: each cell at each speed (the synthetic DHER at 0.011 and 0.016)
     assert "## Velocity sweep: Dy-Reaching, final success and AUC against the goal's speed (partial)" in text
-    assert "| DHER | 0.016 | 5 / 5 |" in text and "| DDPG+HER (as published, goal at reset) | 0.001 | 0 / 5 | - | - |" in text
+    assert "| DHER | 0.016 | 5 / 5 |" in text
+    assert "| DDPG+HER (as published, goal at reset) | 0.001 | 0 / 5 | - | - |" in text
 
 
 # --- figures --------------------------------------------------------------------------------------------------
@@ -232,15 +191,15 @@ def test_figures_are_drawn_with_fixed_colours_and_are_not_blank(synthetic):
     drawn = {f.id: f for f in make_figures(synthetic, fmt="png")}
     assert set(drawn) == set(FIGURES)
     for figure in drawn.values():
-        assert figure.path.parent == synthetic / "figures" and _variance(figure.path) > 10
+        assert figure.path.parent == synthetic / "figures" and variance(figure.path) > 10
     # 3a has every seed of its grid's own cells; only the baselines as published (a variant) are not stored
     assert not drawn["3a"].empty and drawn["4"].empty
     assert all("as published" in line for line in drawn["3a"].missing) and len(drawn["3a"].missing) == 4
     assert drawn["7"].partial and "DQN (Huber loss): 2 of 5 seeds missing (seeds 3-4)" in drawn["7"].missing
     assert "DQN (squared loss): 5 of 5 seeds missing" in drawn["7"].missing
     for fid in ("3a", "3c", "5"):
-        assert _has_colour(drawn[fid].path, METHOD_COLORS["dher"])
-    assert _has_colour(drawn["3b"].path, METHOD_COLORS["dense2"])
+        assert has_colour(drawn[fid].path, METHOD_COLORS["dher"])
+    assert has_colour(drawn["3b"].path, METHOD_COLORS["dense2"])
     svg = make_figures(synthetic, ["3b"], fmt="svg")[0].path
     assert svg.suffix == ".svg" and svg.read_text().lstrip().startswith("<?xml")
 
@@ -253,7 +212,7 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
     for seed in range(4):
         write_run(tmp_path, "dy-pushing", "dense2", seed, rising(0.2, 3.0, seed), velocity=0.011)
     [figure] = make_figures(tmp_path, ["3c"])
-    assert figure.partial and not figure.empty and _variance(figure.path) > 10
+    assert figure.partial and not figure.empty and variance(figure.path) > 10
     assert "DHER: 2 of 5 seeds missing (seeds 3-4)" in figure.missing
     assert "DDPG+HER (live goal): 4 of 5 seeds missing (seeds 1-4), 1 run(s) in progress" in figure.missing
     assert "DDPG (dense) (live goal): 5 of 5 seeds missing" in figure.missing
@@ -265,7 +224,7 @@ def test_partial_grid_is_drawn_and_marked_partial(tmp_path):
 
 def test_empty_results_plot_no_data_without_crashing(tmp_path):
     drawn = make_figures(tmp_path / "empty")
-    assert all(f.empty and f.path.exists() and _variance(f.path) > 5 for f in drawn)
+    assert all(f.empty and f.path.exists() and variance(f.path) > 5 for f in drawn)
     report = write_report(tmp_path / "empty")
     assert "inconclusive (no data" in report.claims[-1].headline
 
@@ -512,7 +471,8 @@ def test_a_figure_s_table_in_the_report_gives_each_variant_its_own_runs(tmp_path
         write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.8), velocity=0.011)
         write_run(tmp_path, "dy-reaching", "her", seed, np.full(EPOCHS, 0.1), velocity=0.011,
                   hyperparameters={"goal_view": "initial"})
-    rows = {line.split(" | ")[0].lstrip("| "): line for line in _figure_table(figure_data(load(tmp_path), FIGURES["3a"]))}
+    table = _figure_table(figure_data(load(tmp_path), FIGURES["3a"]))
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in table}
     assert "| 2 / 5 | 0.80 " in rows["DDPG+HER (live goal)"]
     assert "| 2 / 5 | 0.10 " in rows["DDPG+HER (as published, goal at reset)"]
     assert "| 0 / 5 | - " in rows["DDPG (as published, goal at reset)"]
@@ -628,7 +588,7 @@ def test_smoothing_averages_each_run_over_a_trailing_window_and_the_caption_says
     note = smoothing_note(figure_data(load(tmp_path), FIGURES["6"]), FIGURES["6"].smooth)
     assert FIGURES["6"].smooth == 5 and note.startswith("curves smoothed") and "100 training episodes" in note
     raw = make_figures(tmp_path, ["6"], smooth=1)[0]
-    assert raw.path == default.path and _variance(raw.path) > 10
+    assert raw.path == default.path and variance(raw.path) > 10
     with pytest.raises(ValueError, match="smooth must be"):
         make_figures(tmp_path, ["6"], smooth=0)
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_analysis import rising, write_run
+from stored_runs import rising, write_run
 
 from dherbench.analysis import load, make_figures
 from dherbench.analysis.figure_data import figure_data
@@ -91,5 +91,6 @@ def test_the_long_grid_runs_ddpg_after_every_seed_of_the_other_two():
 def test_run_last_must_name_methods_of_the_grid(tmp_path):
     path = tmp_path / "g.toml"
     path.write_text('tasks = ["dy-reaching"]\nmethods = ["her", "dher"]\nrun_last = ["plain"]\n')
-    with pytest.raises(ValueError, match="'run_last' names plain, which 'methods' does not list; choose from her, dher"):
+    message = "'run_last' names plain, which 'methods' does not list; choose from her, dher"
+    with pytest.raises(ValueError, match=message):
         load_grid(path)

@@ -252,7 +252,8 @@ def test_baselines_normalize_clips_at_200_then_normalises_and_clips_at_5():
     venv = DummyVecEnv([lambda: make_env("dy-reaching")])
     norm = BaselinesNormalize(venv)
     assert norm.obs_rms["achieved_goal"] is norm.obs_rms["desired_goal"]
-    norm.update_from({"observation": np.ones((3, 10)), "desired_goal": np.array([[1.0, 2.0, 0.5]] * 2 + [[1.0, 2.0, 0.6]]),
+    norm.update_from({"observation": np.ones((3, 10)),
+                      "desired_goal": np.array([[1.0, 2.0, 0.5]] * 2 + [[1.0, 2.0, 0.6]]),
                       "achieved_goal": np.full((3, 3), 99.0)})  # achieved goals do not update the statistics
     g = norm.obs_rms["desired_goal"]
     mean = np.array([3.0, 6.0, 1.6]) / 4
@@ -334,7 +335,8 @@ def test_learner_settings_do_not_apply_to_dqn_and_leave_its_configuration_alone(
 def test_each_setting_is_in_the_run_id():
     base = RunConfig("dy-reaching", "her").run_id
     variants = [dict(env_kwargs=(("freeze", "permanent"),)), dict(env_kwargs=(("goal_start", "ours"),)),
-                dict(hyperparameters=(("goal_view", "initial"),)), dict(hyperparameters=(("normalizer", "vecnormalize"),)),
+                dict(hyperparameters=(("goal_view", "initial"),)),
+                dict(hyperparameters=(("normalizer", "vecnormalize"),)),
                 dict(hyperparameters=(("next_goal", "current"),))]
     ids = {RunConfig("dy-reaching", "her", **v).run_id for v in variants}
     assert len(ids) == len(variants) and base not in ids
@@ -371,7 +373,8 @@ def _env_digest(task, kwargs):
         for _ in range(50):
             a = rng.uniform(-1, 1, 4).astype(np.float32)
             if seed == 2:  # chase the goal, so it gets caught and the freeze acts
-                a = np.r_[np.clip((obs["desired_goal"] - obs["achieved_goal"]) / 0.05 * 1.5, -1, 1), 0].astype(np.float32)
+                toward = (obs["desired_goal"] - obs["achieved_goal"]) / 0.05 * 1.5
+                a = np.r_[np.clip(toward, -1, 1), 0].astype(np.float32)
             obs, r, term, trunc, info = env.step(a)
             for k in sorted(obs):
                 h.update(np.ascontiguousarray(obs[k]).tobytes())

@@ -150,7 +150,8 @@ def test_rewards_match_paper_formulas_on_batches(task, reward_type):
     desired = rng.uniform(0, 0.03, size=(500, 3))
     desired[:50] = achieved[:50]  # some exact hits
     d = np.linalg.norm(achieved - desired, axis=-1)
-    expected = {"sparse": -(d > 0.01).astype(float), "dense": -d, "dense2": np.where(d <= 0.01, -d + 1.0, -d)}[reward_type]
+    expected = {"sparse": -(d > 0.01).astype(float), "dense": -d,
+                "dense2": np.where(d <= 0.01, -d + 1.0, -d)}[reward_type]
     np.testing.assert_allclose(env.compute_reward(achieved, desired, {}), expected, rtol=1e-6, atol=1e-7)
     success = env._is_success(achieved, desired)
     sparse = make_env(task).unwrapped.compute_reward(achieved, desired, {})

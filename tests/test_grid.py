@@ -280,7 +280,8 @@ def test_grid_file_with_a_wrong_type_names_file_key_and_allowed_values(stored_ru
     ('tasks = ["dy-reaching"]\nmethods = []\n', "'methods' must be a non-empty list of method names"),
     ('tasks = ["dy-reaching"]\n', "'methods' must list at least one entry"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[hyperparameters]\nbogus = 1\n', "unknown hyperparameter bogus"),
-    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["dher"]\nhyperparameters = { goal_view = "initial" }\n',
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["dher"]\n'
+     'hyperparameters = { goal_view = "initial" }\n',
      "'variants.p.methods' names dher, not among the grid's methods (her)"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\nlabel = 3\n'
      'hyperparameters = { goal_view = "initial" }\n', "'variants.p.label' must be a string"),
@@ -289,7 +290,8 @@ def test_grid_file_with_a_wrong_type_names_file_key_and_allowed_values(stored_ru
      "unknown keys ['colour'] in 'variants.p'; valid keys: algo, description, env_kwargs, hyperparameters, label, "
      "methods"),
     ('tasks = ["dy-reaching"]\nmethods = ["her"]\nvariants = 3\n', "'variants' must be a table of [variants.NAME]"),
-    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\nhyperparameters = { goal_view = "peek" }\n',
+    ('tasks = ["dy-reaching"]\nmethods = ["her"]\n[variants.p]\nmethods = ["her"]\n'
+     'hyperparameters = { goal_view = "peek" }\n',
      "unknown goal_view 'peek'; choose one of live, initial"),
 ])
 def test_grid_errors_from_expansion_name_the_file_too(tmp_path, text, message):

@@ -40,7 +40,8 @@ def test_a_missing_private_is_a_one_line_error_naming_both_versions():
     with pytest.raises(SeamError) as error:
         check("stable-baselines3", "9.9.9", "2.9.x", Renamed, ("_sample_goals", "_normalize_obs"))
     message = str(error.value)
-    assert "\n" not in message and "stable-baselines3 9.9.9" in message and "supported: stable-baselines3 2.9.x" in message
+    assert "\n" not in message and "stable-baselines3 9.9.9" in message
+    assert "supported: stable-baselines3 2.9.x" in message
     assert "Renamed._sample_goals" in message
     with pytest.raises(SeamError, match="has no attribute '_n_updates'"):
         sb3.n_updates(object())

@@ -153,7 +153,8 @@ def test_report_provenance_of_an_installed_package(tmp_path, monkeypatch):
     from dherbench.analysis import report_provenance as report
 
     repo = tmp_path / "somebody-elses-repo"
-    installed = repo / "venv" / "lib" / "python3.11" / "site-packages" / "dherbench" / "analysis" / "report_provenance.py"
+    site_packages = repo / "venv" / "lib" / "python3.11" / "site-packages"
+    installed = site_packages / "dherbench" / "analysis" / "report_provenance.py"
     installed.parent.mkdir(parents=True)
     installed.write_text("")
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]

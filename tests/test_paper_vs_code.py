@@ -3,7 +3,7 @@
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from test_analysis import rising, write_run
+from stored_runs import rising, write_run
 
 from dherbench.analysis import load, stats
 from dherbench.analysis.figure_data import figure_data
@@ -78,8 +78,8 @@ def test_the_section_reads_each_setting_by_the_claims_rule(measured):
     # the freeze pilot: Dy-Pushing moves, Dy-Reaching has no signal; the default cells are Figure 3's first 10 epochs
     at_ten = stats.mean([rising(0.7, 10, seed, noise=0.01)[9] for seed in range(3)])  # final: the 10th epoch
     assert f"| dy-pushing | DHER | recheck | 3 | {at_ten.format()} |" in text and at_ten.value > 0.4
-    assert "| dy-pushing | DHER | off | 3 | 0.00 [0.00, 0.00] | 0.00 [0.00, 0.00] | 0.30 [0.30, 0.30] | 0.00 [0.00, 0.00] |" \
-        in text
+    assert ("| dy-pushing | DHER | off | 3 | 0.00 [0.00, 0.00] | 0.00 [0.00, 0.00] | 0.30 [0.30, 0.30] "
+            "| 0.00 [0.00, 0.00] |") in text
     assert "| dy-pushing: DHER: off - recheck, any-step success | -0.4" in text
     assert "Dy-Reaching: no signal yet" in text and "is worth running: the pilot moves Dy-Pushing at 10 epochs" in text
     assert "Dy-Reaching's goal covers 0.55 m along +x in its 50 steps" in text

@@ -135,7 +135,8 @@ def test_config_json_holds_the_effective_configuration_and_provenance(tmp_path):
     saved = store.read_json(store.run_dir(tmp_path, config.run_id) / store.CONFIG)
     assert config_hash(saved["effective"]) == saved["run_id"] == config.run_id
     assert saved["effective"] == canonical(config.resolved().effective())
-    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0  # DQN on Dy-Snake: Baselines deepq's gamma (0.2.0)
+    # DQN on Dy-Snake: Baselines deepq's gamma (0.2.0)
+    assert saved["effective"]["algorithm"]["arguments"]["gamma"] == 1.0
     provenance = saved["provenance"]
     import dherbench
 
@@ -331,7 +332,8 @@ def test_a_run_id_record_is_another_for_another_library_version_and_an_unreadabl
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     key = run_ids.resolver()["key"]
     with monkeypatch.context() as patched:
-        patched.setattr(run_ids.provenance, "installed_version", lambda name: "9.9" if name == "stable-baselines3" else "1")
+        patched.setattr(run_ids.provenance, "installed_version",
+                        lambda name: "9.9" if name == "stable-baselines3" else "1")
         run_ids.resolver.cache_clear()
         assert run_ids.resolver()["key"] != key
     run_ids.resolver.cache_clear()
@@ -357,7 +359,8 @@ def test_observation_arrays_are_not_shared_between_effective_configs():
 @pytest.mark.parametrize("args, message", [
     (["--env", "start_jitter=-1"], "dy-reaching / her (ddpg) cannot be built: ValueError: start_jitter"),
     (["--hp", "learning_rate='fast'"], "dy-reaching / her (ddpg) cannot be built"),
-    (["--hp", "replay.goal_selection_strategy='sideways'", "--method", "herplus"], "dy-reaching / herplus (ddpg) cannot be built: KeyError"),
+    (["--hp", "replay.goal_selection_strategy='sideways'", "--method", "herplus"],
+     "dy-reaching / herplus (ddpg) cannot be built: KeyError"),
 ])
 def test_bad_values_are_one_line_errors_before_anything_is_written(args, message, tmp_path):
     argv = ["train", "--method", "her", *args, "--epochs", "1", "--episodes-per-epoch", "2", "--test-episodes", "1",

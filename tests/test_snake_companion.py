@@ -464,7 +464,8 @@ def test_snake_grids_run_every_cell_with_both_td_losses(grid):
                      == loss and tuple(sorted((k, v) for k, v in r.hyperparameters if k != "td_loss")) == rest}
             assert seeds == set(range(5))
     both = {r.run_id for g in ("snake", "herplus") for r in expand(load_grid(g))[0]}
-    assert len(both) == 70  # the snake and herplus grids: 7 cells x 2 losses x 5 seeds (DQN and DHER shared by the two grids)
+    # the snake and herplus grids: 7 cells x 2 losses x 5 seeds (DQN and DHER shared by the two grids)
+    assert len(both) == 70
 
 
 # schedule -------------------------------------------------------------------------------------------------------

@@ -49,8 +49,8 @@ def test_only_dy_snake_runs_record_protocol_2():
 
 
 def test_committed_fetch_runs_keep_their_ids_and_no_protocol_1_snake_run_is_left_in_the_reference_set():
-    """The epoch-end fix (0.3.0) changed what Dy-Snake's epochs compute only: today's code gives every committed Fetch run
-    the id it is stored under; the Dy-Snake runs of protocol 1 moved to benchmarks/results/."""
+    """The epoch-end fix (0.3.0) changed what Dy-Snake's epochs compute only: today's code gives every committed
+    Fetch run the id it is stored under; the Dy-Snake runs of protocol 1 moved to benchmarks/results/."""
     root = Path(__file__).resolve().parents[1] / "results"
     folders = store.run_folders(root)
     fetch = 0
@@ -68,7 +68,8 @@ def test_companion_geometry_is_a_named_setting_with_the_ids_of_its_parameters():
     named = RunConfig("dy-snake", "her", env_kwargs=(("geometry", "companion"),))
     spelled = RunConfig("dy-snake", "her", env_kwargs=(("height", 20), ("n_actions", 5), ("width", 20)))
     assert named.run_id == spelled.run_id != RunConfig("dy-snake", "her").run_id
-    assert RunConfig("dy-snake", "her", env_kwargs=(("geometry", "paper"),)).run_id == RunConfig("dy-snake", "her").run_id
+    paper_geometry = RunConfig("dy-snake", "her", env_kwargs=(("geometry", "paper"),))
+    assert paper_geometry.run_id == RunConfig("dy-snake", "her").run_id
     parameters = named.resolved().effective()["task"]["parameters"]
     assert (parameters["width"], parameters["height"], parameters["n_actions"]) == (20, 20, 5)
     env = make_env("dy-snake", geometry="companion").unwrapped

@@ -1,7 +1,7 @@
 """Figure 3b read as a speed: the arc grid's figure and the report's speed-unit section, on synthetic runs."""
 
 import pytest
-from test_analysis import rising, write_run
+from stored_runs import rising, write_run
 
 from dherbench.analysis import load, make_figures, write_report
 from dherbench.analysis.figure_data import figure_data
@@ -45,7 +45,8 @@ def test_the_arc_figure_reads_the_arc_runs_and_figure_3b_keeps_the_angle_runs(bo
     assert [(m.method, m.variant) for m in arc.methods] == [
         ("plain", None), ("plain", "published"), ("her", None), ("her", "published"), ("dher", None)]
     assert all(sum(m.complete) == 3 for m in arc.methods)
-    assert all(run["config"]["env_kwargs"] == ARC for _, run in arc.selection.frame.drop_duplicates("run_id").iterrows())
+    arc_runs = arc.selection.frame.drop_duplicates("run_id").iterrows()
+    assert all(run["config"]["env_kwargs"] == ARC for _, run in arc_runs)
     assert all(not run["config"]["env_kwargs"] for _, run in angle.selection.frame.drop_duplicates("run_id").iterrows())
     assert any("speed_unit" in note for note in angle.notes)  # the arc runs are named as left out of 3b
     drawn = {d.id: d for d in make_figures(both_units, ["3b-arc", "goalview-arc"])}

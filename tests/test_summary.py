@@ -6,7 +6,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from test_analysis import rising, write_run
+from stored_runs import rising, write_run
 from typer.testing import CliRunner
 
 from dherbench.analysis.claims import Test as ClaimTest

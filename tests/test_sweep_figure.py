@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_analysis import EPOCHS, _has_colour, _variance, write_run
+from stored_runs import EPOCHS, has_colour, variance, write_run
 from typer.testing import CliRunner
 
 from dherbench.analysis import FIGURES, METHOD_COLORS, load, make_figures, stats
@@ -48,8 +48,8 @@ def test_the_sweep_figure_draws_each_cell_against_speed_with_the_report_s_scores
     [drawn] = make_figures(tmp_path, ["velocity"])
     assert drawn.path.name == "figvelocity.png" and drawn.partial and not drawn.empty
     assert any(line.startswith("v=0.001: HER+: 5 of 5 seeds missing") for line in drawn.missing)
-    assert _variance(drawn.path) > 10
-    assert _has_colour(drawn.path, METHOD_COLORS["dher"]) and _has_colour(drawn.path, METHOD_COLORS["her"])
+    assert variance(drawn.path) > 10
+    assert has_colour(drawn.path, METHOD_COLORS["dher"]) and has_colour(drawn.path, METHOD_COLORS["her"])
 
 
 def test_dherbench_sweep_runs_the_cells_then_draws_the_sweep_s_figure(tmp_path):

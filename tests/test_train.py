@@ -24,8 +24,8 @@ COLUMNS = [
 def _tiny(task, method, seed=0, epochs=1):
     # Dy-Snake: let DQN start learning inside the tiny schedule
     hp = (("learning_starts", 60),) if task == "dy-snake" else ()
-    return RunConfig(task, method, seed=seed, epochs=epochs, episodes_per_epoch=4 if task == "dy-snake" else 2, test_episodes=2,
-                     hyperparameters=hp)
+    return RunConfig(task, method, seed=seed, epochs=epochs, episodes_per_epoch=4 if task == "dy-snake" else 2,
+                     test_episodes=2, hyperparameters=hp)
 
 
 @pytest.mark.parametrize("task", list(TASKS))

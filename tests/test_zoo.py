@@ -188,7 +188,8 @@ def run_zoo(commands: list[list[str]], cwd: Path) -> str:
 
 @pytest.mark.parametrize("argv", readme_commands("train"), ids=lambda argv: option(argv, "--conf-file"))
 def test_the_zoo_trains_and_enjoys_with_the_shipped_file(rl_zoo3, argv, tmp_path):
-    """The README's train command for a few hundred steps (its model, replay buffer, monitor and eval logs), then enjoy."""
+    """The README's train command for a few hundred steps (its model, replay buffer, monitor and eval logs), then
+    enjoy."""
     algo, env_id, conf = option(argv, "--algo"), option(argv, "--env"), option(argv, "--conf-file")
     method, _ = zoo.CONFS[conf]
     entry = importlib.import_module(conf).hyperparams[env_id]

@@ -191,7 +191,8 @@ CLAIMS: tuple[Claim, ...] = (
            Reading(MIXED, _claim1(MIXED), "the same 12 tests with DDPG+HER as published, DDPG and the dense "
                                           "baselines live."))),
     Claim(2, "Vanilla DDPG is slightly better than DDPG+HER on these tasks.",
-          (Test("3a-3c pooled: DDPG > DDPG+HER", "greater", "final", cells_of(ROBOT, "plain"), cells_of(ROBOT, "her")),),
+          (Test("3a-3c pooled: DDPG > DDPG+HER", "greater", "final",
+                cells_of(ROBOT, "plain"), cells_of(ROBOT, "her")),),
           "final success of DDPG minus DDPG+HER, averaged over the three tasks (seeds resampled within each task); "
           "both see the live goal.",
           (Reading(AS_PUBLISHED, (Test("3a-3c pooled: DDPG > DDPG+HER, both as published", "greater", "final",

@@ -68,7 +68,8 @@ def format_test(r: TestResult) -> str:
     estimate, poi, seeds = estimate_columns(r)
     missing = [f"no data: {group_missing(r.missing)}"] if r.missing else []
     comment = "; ".join(missing + r.warnings + ([r.test.note] if r.test.note else []))
-    return f"| {table_cell(r.test.label)} | {metric} | {estimate} | {poi} | {seeds} | **{r.verdict}** | {table_cell(comment)} |"
+    return (f"| {table_cell(r.test.label)} | {metric} | {estimate} | {poi} | {seeds} | **{r.verdict}** "
+            f"| {table_cell(comment)} |")
 
 
 def table_cell(text: str) -> str:

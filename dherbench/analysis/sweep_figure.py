@@ -122,7 +122,8 @@ def plot_sweep(data: SweepData, path: Path) -> None:
     if not data.empty:  # the cells in the figure's order
         axes[-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7,
                         framealpha=0.85, borderaxespad=0.0)
-    footer = (f"per run: final success (mean over the last {FINAL_FRACTION:.0%} of epochs) and AUC (area under the test-success curve "
+    footer = (f"per run: final success (mean over the last {FINAL_FRACTION:.0%} of epochs) and AUC "
+              "(area under the test-success curve "
               f"over its span); points: the mean over complete runs; bars: {stats.SEED_INTERVAL}; cells side by "
               "side at each velocity")
     missing = data.missing_lines()

@@ -95,13 +95,14 @@ def identity_lines(figures: dict[str, FigureData]) -> list[str]:
             a, b = m.matrix[i, :BUDGETS[0]], short.matrix[j, :BUDGETS[0]]
             same = bool(np.array_equal(a, b, equal_nan=True)) and not np.isnan(a).any()
             why = _unmatched_machine(figures, m.run_ids[i], short.run_ids[j])
-            rows.append(f"{m.legend} seed {seed}: {'identical' if same else 'different'}" + (f" ({why})" if why else ""))
+            rows.append(f"{m.legend} seed {seed}: {'identical' if same else 'different'}"
+                        + (f" ({why})" if why else ""))
     if not rows:
         return []
     return ["", "First 50 epochs against Figure 3c's run of the same cell and seed (test success, every epoch): "
-            + "; ".join(rows) + ". `python benchmarks/prefix_check.py SHORT_ID LONG_ID [--retrain]` compares every "
-            "stored column, and with `--retrain` trains the short run's recipe again here to tell a leak of the planned "
-            "length from a run this machine does not reproduce."]
+            + "; ".join(rows) + ". `python benchmarks/prefix_check.py SHORT_ID LONG_ID [--retrain]` compares "
+            "every stored column, and with `--retrain` trains the short run's recipe again here to tell a leak of "
+            "the planned length from a run this machine does not reproduce."]
 
 
 def _made_by(figures: dict[str, FigureData], run_id: str) -> tuple:
@@ -143,11 +144,13 @@ def section(frame: pd.DataFrame, figures: dict[str, FigureData]) -> Section | No
     for m in cells:
         finals = [stats.mean(prefix_scores(m, b, "final")).format() for b in BUDGETS]
         aucs = [stats.mean(prefix_scores(m, b, "auc")).format() for b in BUDGETS]
-        table.append(f"| {m.legend} | {sum(m.complete)} / {len(m.expected) or '-'} | " + " | ".join(finals + aucs) + " |")
+        table.append(f"| {m.legend} | {sum(m.complete)} / {len(m.expected) or '-'} | "
+                     + " | ".join(finals + aucs) + " |")
     ready = dher is not None and len(prefix_scores(dher, BUDGETS[-1], "final")) >= MIN_SEEDS
     window = max(1, math.ceil(FINAL_FRACTION * BUDGETS[0]))
-    diffs, answers, reach = ["| DHER - | " + " | ".join(f"final at {b}" for b in BUDGETS)
-                             + " | gain 50 to 150, baseline - DHER | answer |", "|---|" + "---|" * (len(BUDGETS) + 2)], [], []
+    diffs = ["| DHER - | " + " | ".join(f"final at {b}" for b in BUDGETS)
+             + " | gain 50 to 150, baseline - DHER | answer |", "|---|" + "---|" * (len(BUDGETS) + 2)]
+    answers, reach = [], []
     target = float(np.mean(prefix_scores(dher, BUDGETS[0], "final"))) if ready else math.nan
     for m in cells:
         if ready:

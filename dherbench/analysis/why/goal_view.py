@@ -69,8 +69,9 @@ def hypothesis_finding(results: list[TestResult], baselines: tuple[str, ...] = H
         missing = group_missing([m for r in results for m in r.missing])
         return (f"**Not decided yet**: the cells it needs lack complete runs ({missing}). "
                 "`dherbench run goalview --dry-run` says what is left.")
-    each = " ".join(f"{ddpg_name(b)}: reading the goal at reset {_COSTS[hurt[b]]}; DHER {_BEATS[beats_published[b]]} as "
-                    f"published and {_BEATS[beats_live[b]]} with the live goal." for b in baselines)
+    each = " ".join(f"{ddpg_name(b)}: reading the goal at reset {_COSTS[hurt[b]]}; "
+                    f"DHER {_BEATS[beats_published[b]]} as published and {_BEATS[beats_live[b]]} with the live goal."
+                    for b in baselines)
     if all(v == "supported" for v in (*hurt.values(), *beats_published.values())):
         beaten = [ddpg_name(b) for b in baselines if beats_live[b] == "supported"]
         level = [ddpg_name(b) for b in baselines if beats_live[b] != "supported"]
@@ -117,7 +118,8 @@ def goal_view_table(figures: dict[str, FigureData], figure_ids=ROBOT, baselines=
         for b in baselines:
             live, published = cell_scores(data, b, "final"), cell_scores(data, b, "final", PUBLISHED)
             diff = _difference
-            lines.append(f"| {data.spec.title.split(': ')[1].split(',')[0]} | {ddpg_name(b)} | {stats.mean(live).format()} "
+            task_name = data.spec.title.split(': ')[1].split(',')[0]
+            lines.append(f"| {task_name} | {ddpg_name(b)} | {stats.mean(live).format()} "
                          f"({len(live)}) | {stats.mean(published).format()} ({len(published)}) | "
                          f"{diff(live, published)} | {stats.mean(dher).format()} ({len(dher)}) | "
                          f"{diff(dher, published)} | {diff(dher, live)} |")

@@ -345,7 +345,8 @@ def freeze_part(frame: pd.DataFrame, figures: dict[str, FigureData]) -> tuple[st
                 f"no signal yet, every cell's any-step success below {ZERO} at {epochs} epochs under both settings."
                 if not signal else "goals that never stop " + movement_words(her, "DDPG+HER's any-step success")
                 + ", " + movement_words(dher, "DHER's") + " and " + movement_words(gap_kind, "the gap") + ".")
-        worth = [get_task(t).paper_name for t, kinds, signal in per_task if signal and strongest(kinds) in (MORE, MOVED)]
+        worth = [get_task(t).paper_name for t, kinds, signal in per_task
+                 if signal and strongest(kinds) in (MORE, MOVED)]
         if worth:
             words += (f" A grid of `freeze=off` at the companion's 50 epochs is worth running: the pilot moves "
                       f"{' and '.join(worth)} at {epochs} epochs already.")

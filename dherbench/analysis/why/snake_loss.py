@@ -130,7 +130,8 @@ def snake_finding(results: list[TestResult]) -> str:
             f"with Huber and {_CLOSE_[approach_squared]} with the squared loss.")
     if huber_fails == "supported" and approach_squared == "supported" and approach_huber != "supported":
         return ("**Yes: the paper's DQN curve fits a squared-loss DQN, not the companion's.** " + said +
-                " The loss is an unreported setting of the paper's Dy-Snake figures, as the goal view is of Figure 3's.")
+                " The loss is an unreported setting of the paper's Dy-Snake figures, as the goal view is of "
+                "Figure 3's.")
     if approach_squared == "contradicted" and approach_huber == "contradicted":
         return "**No: neither loss gives the paper's DQN curve.** " + said
     if approach_huber == "supported":

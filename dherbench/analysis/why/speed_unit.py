@@ -84,7 +84,8 @@ def unit_finding(verdicts: dict[tuple[str, str], str], missing: list) -> str:
     if "no data" in verdicts.values():
         return (f"**Not decided yet**: the cells it needs lack complete runs ({group_missing(missing)}). "
                 f"`dherbench run arc --dry-run` says what is left. So far, per reading: {each}")
-    fits = {unit: [view for (u, view), v in verdicts.items() if u == unit and v == "supported"] for unit in ("angle", "arc")}
+    fits = {unit: [view for (u, view), v in verdicts.items() if u == unit and v == "supported"]
+            for unit in ("angle", "arc")}
     fails = {unit: all(v == "contradicted" for (u, _), v in verdicts.items() if u == unit) for unit in ("angle", "arc")}
     if fits["arc"] and not fits["angle"]:
         headline = (f"**The arc unit.** Only with the goal at 11 mm per step ({' and '.join(fits['arc'])}) do the "
