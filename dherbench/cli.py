@@ -477,7 +477,7 @@ def sweep(
     launcher: Launcher = "local",
     address: Address = None,
     results: Results = None,
-    smoke: bool = typer.Option(False, help="1 seed, 2 tiny epochs"),
+    smoke: bool = typer.Option(False, help="1 seed (unless --seeds), 2 tiny epochs"),
     dry_run: DryRun = False,
     force: Force = False,
 ) -> None:
@@ -487,8 +487,8 @@ def sweep(
     from .experiment.grid import expand_cells, sweep_grid
 
     try:
-        grid = sweep_grid(factor, task, values, methods, 1 if smoke else seeds)
-        cells, skipped = expand_cells(grid, epochs=epochs, smoke=smoke)
+        grid = sweep_grid(factor, task, values, methods, 1 if smoke and seeds is None else seeds)
+        cells, skipped = expand_cells(grid, seeds=grid.seeds, epochs=epochs, smoke=smoke)
     except ValueError as error:
         _fail(str(error))
     options = _launch_options(jobs, launcher, address, force)

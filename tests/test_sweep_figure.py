@@ -63,3 +63,7 @@ def test_dherbench_sweep_runs_the_cells_then_draws_the_sweep_s_figure(tmp_path):
     dry = CliRunner().invoke(app, ["sweep", "velocity", "--dry-run", "--seeds", "3", "--results", str(tmp_path / "x")])
     assert dry.exit_code == 0 and "sweep-velocity: 54 runs" in dry.output  # 6 cells x 3 speeds x 3 seeds
     assert not (tmp_path / "x" / "figures").exists()  # a plan draws nothing
+    # --smoke means 1 seed unless --seeds says otherwise, as for `run`
+    smoke = CliRunner().invoke(app, ["sweep", "velocity", "--smoke", "--dry-run", "--seeds", "2", "--methods", "dher",
+                                     "--results", str(tmp_path / "y")])
+    assert smoke.exit_code == 0 and "sweep-velocity (smoke): 6 runs" in smoke.output, smoke.output  # 3 speeds x 2
